@@ -1,0 +1,42 @@
+//! Errors the engine reports to users: bad input (field, value, rule), runs that went unstable, I/O.
+
+use std::fmt;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Error {
+    /// A value in a case file or API call breaks a rule.
+    Input { field: String, value: String, rule: String },
+    /// The time integration blew up; says where and when.
+    Unstable { step: u64, time: f64, element: usize, what: String },
+    Io(String),
+}
+
+impl Error {
+    pub fn input(field: impl Into<String>, value: impl fmt::Display, rule: impl Into<String>) -> Error {
+        Error::Input { field: field.into(), value: value.to_string(), rule: rule.into() }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::Input { field, value, rule } => write!(f, "{field} = {value}: {rule}"),
+            Error::Unstable { step, time, element, what } => write!(
+                f,
+                "run unstable at step {step} (t = {time:.6e} s), element {element}: {what}; \
+                 reduce dt (time.safety) or check stiffness and masses"
+            ),
+            Error::Io(msg) => write!(f, "{msg}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+impl From<std::io::Error> for Error {
+    fn from(e: std::io::Error) -> Error {
+        Error::Io(e.to_string())
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,68 @@
+//! Interaction laws. Each law is one module behind the [`Interaction`] trait: it adds forces and
+//! moments for the current state, reports its energy, and gives the action of its linearised
+//! stiffness (for the critical time step). The integrator never knows which laws it runs.
+
+pub mod element_springs;
+
+use crate::geom::Vec2;
+use crate::model::Model;
+
+/// A value per degree of freedom: forces and moments, or displacements and rotations.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Dofs {
+    pub translation: Vec<Vec2>,
+    pub rotation: Vec<f64>,
+}
+
+impl Dofs {
+    pub fn zeros(n: usize) -> Dofs {
+        Dofs { translation: vec![[0.0; 2]; n], rotation: vec![0.0; n] }
+    }
+
+    pub fn fill_zero(&mut self) {
+        self.translation.fill([0.0; 2]);
+        self.rotation.fill(0.0);
+    }
+
+    pub fn dot(&self, other: &Dofs) -> f64 {
+        let t: f64 = self.translation.iter().zip(&other.translation).map(|(a, b)| a[0] * b[0] + a[1] * b[1]).sum();
+        let r: f64 = self.rotation.iter().zip(&other.rotation).map(|(a, b)| a * b).sum();
+        t + r
+    }
+}
+
+/// Energy terms a law keeps (J per model depth).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LawEnergy {
+    /// Stored in springs now.
+    pub elastic: f64,
+    /// Lost in dashpots, friction slip and springs released on separation, since the start.
+    pub dissipated: f64,
+    /// Work done on the elements by moving walls, since the start.
+    pub wall_work: f64,
+}
+
+/// Line cells for output: contacts and links between elements.
+#[derive(Clone, Debug, Default)]
+pub struct LineSet {
+    pub lines: Vec<[u32; 2]>,
+    /// 0 = link, 1 = contact.
+    pub kind: Vec<i32>,
+    /// Normal force (N per model depth), compression positive.
+    pub normal_force: Vec<f64>,
+}
+
+pub trait Interaction: Send {
+    fn name(&self) -> &'static str;
+    /// Add this law's forces and moments at the current state; `dt` is the step just taken.
+    fn add_forces(&mut self, model: &Model, dt: f64, out: &mut Dofs);
+    fn energy(&self) -> LawEnergy;
+    /// y += K v with K the stiffness linearised about the current state.
+    fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs);
+    /// The stiffest spring a single pair can have (N/m): bounds the time step before any contact exists.
+    fn max_pair_stiffness(&self, model: &Model) -> f64;
+    /// Append the lines this law draws (contacts, links).
+    fn lines(&self, out: &mut LineSet);
+    /// Called when walls are switched on or off.
+    fn walls_changed(&mut self) {}
+}

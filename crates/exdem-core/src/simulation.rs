@@ -1,0 +1,359 @@
+//! The time-step pipeline: kick → drift → forces → kick (leapfrog in velocity-Verlet form,
+//! symplectic for translations and rotations), with prescribed motion, gravity and damping.
+
+use crate::boundary::{BoundaryCondition, Prescription};
+use crate::error::{Error, Result};
+use crate::geom::{add, scale, Vec2};
+use crate::laws::{Dofs, Interaction, LineSet};
+use crate::model::{dof, Model};
+
+/// Damping of the integrator (the laws carry their own dashpots).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Damping {
+    /// Mass-proportional α (1/s): force −α m v (the paper's c ẋ with c = α m).
+    pub mass_proportional: f64,
+    /// Local non-viscous κ (0 ≤ κ < 1): force −κ |F| sign(v) per degree of freedom, for quasi-static stages.
+    pub local: f64,
+}
+
+/// Energy terms of the whole model (J per model depth).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energy {
+    pub kinetic: f64,
+    /// −Σ m g·(x − X): zero in the reference configuration.
+    pub gravity_potential: f64,
+    pub elastic: f64,
+    /// Dashpots, friction and released springs in the laws.
+    pub contact_dissipated: f64,
+    /// Mass-proportional and local damping of the integrator.
+    pub damping_dissipated: f64,
+    /// Work done on the model by prescribed motion and moving walls.
+    pub boundary_work: f64,
+}
+
+impl Energy {
+    /// Mechanical energy kinetic + potential + elastic.
+    pub fn mechanical(&self) -> f64 {
+        self.kinetic + self.gravity_potential + self.elastic
+    }
+    /// Mechanical + dissipated − input: constant in time when the books balance.
+    pub fn balance(&self) -> f64 {
+        self.mechanical() + self.contact_dissipated + self.damping_dissipated - self.boundary_work
+    }
+}
+
+/// The critical time step from the assembled operator and from simpler estimates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CriticalStep {
+    /// √ of the largest eigenvalue of M⁻¹K from power iteration (rad/s).
+    pub omega_power: f64,
+    /// √(2 k_max / m_min): one stiffest pair of the lightest elements, a bound before contacts form.
+    pub omega_pair: f64,
+    pub iterations: usize,
+    /// 2 / max(ω_power, ω_pair) (s), before the safety factor.
+    pub dt_critical: f64,
+    /// CFL estimate d_min / v_p (s).
+    pub dt_cfl: f64,
+}
+
+const NO_BC: u16 = u16::MAX;
+
+pub struct Simulation {
+    pub model: Model,
+    pub laws: Vec<Box<dyn Interaction>>,
+    pub conditions: Vec<BoundaryCondition>,
+    pub gravity: Vec2,
+    pub damping: Damping,
+    pub dt: f64,
+    pub time: f64,
+    pub step: u64,
+    /// Internal forces and moments of the last evaluation (without gravity and damping).
+    pub forces: Dofs,
+    /// Per element and dof (x, z, rot): which condition prescribes it.
+    bc_of: Vec<[u16; 3]>,
+    damping_dissipated: f64,
+    boundary_work: f64,
+    evaluated: bool,
+}
+
+impl Simulation {
+    pub fn new(model: Model, laws: Vec<Box<dyn Interaction>>, conditions: Vec<BoundaryCondition>, gravity: Vec2, dt: f64) -> Result<Simulation> {
+        let n = model.elements.len();
+        if n == 0 {
+            return Err(Error::input("elements", 0, "the model has no elements"));
+        }
+        if conditions.len() >= NO_BC as usize {
+            return Err(Error::input("bc", conditions.len(), "too many boundary conditions"));
+        }
+        let mut sim = Simulation {
+            model,
+            laws,
+            conditions,
+            gravity,
+            damping: Damping::default(),
+            dt,
+            time: 0.0,
+            step: 0,
+            forces: Dofs::zeros(n),
+            bc_of: vec![[NO_BC; 3]; n],
+            damping_dissipated: 0.0,
+            boundary_work: 0.0,
+            evaluated: false,
+        };
+        sim.apply_conditions()?;
+        Ok(sim)
+    }
+
+    /// Map every prescribed dof to its condition; a dof prescribed twice is an error.
+    fn apply_conditions(&mut self) -> Result<()> {
+        self.bc_of.fill([NO_BC; 3]);
+        self.model.elements.prescribed.fill(0);
+        for (c, bc) in self.conditions.iter().enumerate() {
+            for &e in &bc.elements {
+                let e = e as usize;
+                for (d, bit) in [dof::X, dof::Z, dof::ROT].into_iter().enumerate() {
+                    if bc.dofs & bit == 0 {
+                        continue;
+                    }
+                    if self.bc_of[e][d] != NO_BC {
+                        let other = &self.conditions[self.bc_of[e][d] as usize].group;
+                        return Err(Error::input(
+                            format!("bc[{c}].group"),
+                            &bc.group,
+                            format!("element {e} already has this dof prescribed by group {other}"),
+                        ));
+                    }
+                    self.bc_of[e][d] = c as u16;
+                    self.model.elements.prescribed[e] |= bit;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Replace the boundary conditions (between stages).
+    pub fn set_conditions(&mut self, conditions: Vec<BoundaryCondition>) -> Result<()> {
+        self.conditions = conditions;
+        self.apply_conditions()
+    }
+
+    /// Switch walls on or off by name (between stages).
+    pub fn set_active_walls(&mut self, active: &dyn Fn(&str) -> bool) {
+        for w in &mut self.model.walls {
+            w.active = active(&w.name);
+        }
+        for law in &mut self.laws {
+            law.walls_changed();
+        }
+        self.evaluated = false;
+    }
+
+    fn evaluate(&mut self, dt: f64) {
+        self.forces.fill_zero();
+        for law in &mut self.laws {
+            law.add_forces(&self.model, dt, &mut self.forces);
+        }
+        self.evaluated = true;
+    }
+
+    /// Half a velocity update over `h` ending at time `t`.
+    fn kick(&mut self, h: f64, t: f64) {
+        let values: Vec<(bool, f64)> = self
+            .conditions
+            .iter()
+            .map(|bc| match &bc.prescription {
+                Prescription::Fixed => (true, 0.0),
+                Prescription::Velocity(f) => (true, f.at(t)),
+                Prescription::Acceleration(f) => (false, f.at(t - 0.5 * h)),
+            })
+            .collect();
+        let Damping { mass_proportional: alpha, local: kappa } = self.damping;
+        let e = &mut self.model.elements;
+        let g = self.gravity;
+        for i in 0..e.len() {
+            for d in 0..3 {
+                let (m, force, v) = if d < 2 {
+                    (e.mass[i], self.forces.translation[i][d] + e.mass[i] * g[d], &mut e.velocity[i][d])
+                } else {
+                    (e.inertia[i], self.forces.rotation[i], &mut e.angular_velocity[i])
+                };
+                let old = *v;
+                let c = self.bc_of[i][d];
+                if c != NO_BC {
+                    let (is_velocity, value) = values[c as usize];
+                    *v = if is_velocity { value } else { old + h * value };
+                    // Work of the reaction that enforces the motion.
+                    let reaction = m * (*v - old) / h - force;
+                    self.boundary_work += reaction * 0.5 * (old + *v) * h;
+                    continue;
+                }
+                let local = -kappa * force.abs() * old.signum();
+                let new = (old * (1.0 - 0.5 * alpha * h) + h * (force + local) / m) / (1.0 + 0.5 * alpha * h);
+                let mean = 0.5 * (old + new);
+                self.damping_dissipated += (alpha * m * mean - local) * mean * h;
+                *v = new;
+            }
+        }
+    }
+
+    /// One time step; stops with an error naming step, time and element if the motion blew up.
+    pub fn step(&mut self) -> Result<()> {
+        let dt = self.dt;
+        if !self.evaluated {
+            self.evaluate(0.0);
+        }
+        self.kick(0.5 * dt, self.time + 0.5 * dt);
+        {
+            let e = &mut self.model.elements;
+            for i in 0..e.len() {
+                e.position[i] = add(e.position[i], scale(e.velocity[i], dt));
+                e.rotation[i] += dt * e.angular_velocity[i];
+            }
+            for w in &mut self.model.walls {
+                w.a = add(w.a, scale(w.velocity, dt));
+                w.b = add(w.b, scale(w.velocity, dt));
+            }
+        }
+        self.time += dt;
+        self.step += 1;
+        self.evaluate(dt);
+        self.kick(0.5 * dt, self.time);
+        self.check_stability()
+    }
+
+    pub fn run(&mut self, steps: u64) -> Result<()> {
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn check_stability(&self) -> Result<()> {
+        let e = &self.model.elements;
+        for i in 0..e.len() {
+            let (p, v) = (e.position[i], e.velocity[i]);
+            let finite = p[0].is_finite() && p[1].is_finite() && v[0].is_finite() && v[1].is_finite() && e.angular_velocity[i].is_finite();
+            if !finite {
+                return Err(Error::Unstable { step: self.step, time: self.time, element: i, what: "position or velocity is not finite".into() });
+            }
+            let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * self.dt;
+            if travel > e.radius[i] {
+                return Err(Error::Unstable {
+                    step: self.step,
+                    time: self.time,
+                    element: i,
+                    what: format!("moved {travel:.3e} m in one step, more than its radius {:.3e} m", e.radius[i]),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Energy terms now.
+    pub fn energy(&self) -> Energy {
+        let e = &self.model.elements;
+        let mut out = Energy { damping_dissipated: self.damping_dissipated, boundary_work: self.boundary_work, ..Default::default() };
+        for i in 0..e.len() {
+            let v = e.velocity[i];
+            out.kinetic += 0.5 * e.mass[i] * (v[0] * v[0] + v[1] * v[1]) + 0.5 * e.inertia[i] * e.angular_velocity[i].powi(2);
+            let u = e.displacement(i);
+            out.gravity_potential -= e.mass[i] * (self.gravity[0] * u[0] + self.gravity[1] * u[1]);
+        }
+        for law in &self.laws {
+            let l = law.energy();
+            out.elastic += l.elastic;
+            out.contact_dissipated += l.dissipated;
+            out.boundary_work += l.wall_work;
+        }
+        out
+    }
+
+    /// Lines (contacts, links) for output.
+    pub fn lines(&self) -> LineSet {
+        let mut set = LineSet::default();
+        for law in &self.laws {
+            law.lines(&mut set);
+        }
+        set
+    }
+
+    /// Largest natural frequency of the assembled model by power iteration on M^-½ K M^-½
+    /// (prescribed dofs held), and the critical step 2/ω_max.
+    pub fn critical_step(&mut self) -> CriticalStep {
+        if !self.evaluated {
+            self.evaluate(0.0);
+        }
+        let e = &self.model.elements;
+        let n = e.len();
+        let free = |i: usize, bit: u8| e.prescribed[i] & bit == 0;
+        let inv_sqrt_m: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                let t = 1.0 / e.mass[i].sqrt();
+                [
+                    if free(i, dof::X) { t } else { 0.0 },
+                    if free(i, dof::Z) { t } else { 0.0 },
+                    if free(i, dof::ROT) { 1.0 / e.inertia[i].sqrt() } else { 0.0 },
+                ]
+            })
+            .collect();
+        // A fixed pseudo-random start so that the estimate is reproducible.
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut x = Dofs::zeros(n);
+        for i in 0..n {
+            x.translation[i] = [rnd() * inv_sqrt_m[i][0].signum(), rnd() * inv_sqrt_m[i][1].signum()];
+            x.rotation[i] = rnd() * inv_sqrt_m[i][2].signum();
+        }
+        let (mut v, mut y) = (Dofs::zeros(n), Dofs::zeros(n));
+        let mut lambda = 0.0;
+        let mut iterations = 0;
+        for it in 1..=3000 {
+            let norm = x.dot(&x).sqrt();
+            if norm == 0.0 {
+                break;
+            }
+            for i in 0..n {
+                let s = inv_sqrt_m[i];
+                v.translation[i] = [x.translation[i][0] / norm * s[0], x.translation[i][1] / norm * s[1]];
+                v.rotation[i] = x.rotation[i] / norm * s[2];
+            }
+            y.fill_zero();
+            for law in &self.laws {
+                law.add_stiffness_product(&self.model, &v, &mut y);
+            }
+            for i in 0..n {
+                let s = inv_sqrt_m[i];
+                y.translation[i] = [y.translation[i][0] * s[0], y.translation[i][1] * s[1]];
+                y.rotation[i] *= s[2];
+            }
+            // Rayleigh quotient of A = M^-½ K M^-½ at x̂ = x/|x|; y = A x̂ becomes the next iterate.
+            let next = x.dot(&y) / norm;
+            std::mem::swap(&mut x, &mut y);
+            iterations = it;
+            let converged = it > 50 && (next - lambda).abs() <= 1e-9 * next.abs();
+            lambda = next;
+            if converged {
+                break;
+            }
+        }
+        let omega_power = lambda.max(0.0).sqrt();
+        let kmax = self.laws.iter().map(|l| l.max_pair_stiffness(&self.model)).fold(0.0, f64::max);
+        let m_min = e.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+        let omega_pair = (2.0 * kmax / m_min).sqrt();
+        let omega = omega_power.max(omega_pair);
+        let d_min = 2.0 * e.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let vp = self.model.materials.iter().map(|m| m.p_wave_speed(self.model.plane)).fold(0.0, f64::max);
+        CriticalStep {
+            omega_power,
+            omega_pair,
+            iterations,
+            dt_critical: if omega > 0.0 { 2.0 / omega } else { f64::INFINITY },
+            dt_cfl: d_min / vp,
+        }
+    }
+}
