@@ -14,6 +14,9 @@ pub mod laws;
 pub mod material;
 pub mod model;
 pub mod output;
+pub mod packing;
+pub mod case;
+pub mod run;
 pub mod simulation;
 pub mod verify;
 

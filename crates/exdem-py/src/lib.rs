@@ -1,1 +1,346 @@
+//! Python bindings of exdem-core: case files in, numpy arrays out. No physics here.
 
+use std::path::PathBuf;
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use exdem_core::case::{CaseFile, Prepared};
+use exdem_core::run::{run, write_frame, RunOptions};
+use exdem_core::simulation::Damping;
+use exdem_core::Error;
+
+create_exception!(_core, InputError, PyValueError, "A case or API value breaks a rule; the message names the field, the value and the rule.");
+create_exception!(_core, UnstableError, PyRuntimeError, "The time integration blew up; the message says at which step, time and element.");
+
+fn to_py(e: Error) -> PyErr {
+    match e {
+        Error::Input { .. } => InputError::new_err(e.to_string()),
+        Error::Unstable { .. } => UnstableError::new_err(e.to_string()),
+        Error::Io(m) => PyOSError::new_err(m),
+    }
+}
+
+fn parse(text: &str, format: &str) -> PyResult<CaseFile> {
+    match format {
+        "toml" => CaseFile::from_toml(text),
+        "json" => CaseFile::from_json(text),
+        other => return Err(PyValueError::new_err(format!("format = {other:?}: must be \"toml\" or \"json\""))),
+    }
+    .map_err(to_py)
+}
+
+fn prepare(text: &str, format: &str) -> PyResult<Prepared> {
+    parse(text, format)?.prepare().map_err(to_py)
+}
+
+fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    let json = py.import("json")?;
+    json.call_method1("loads", (v.to_string(),))
+}
+
+/// Run a whole case, writing results to `out_dir`; returns the summary as a dict.
+#[pyfunction]
+#[pyo3(signature = (text, out_dir, format = "toml", progress = true))]
+fn run_case<'py>(py: Python<'py>, text: &str, out_dir: PathBuf, format: &str, progress: bool) -> PyResult<Bound<'py, PyAny>> {
+    let mut prepared = prepare(text, format)?;
+    let opts = RunOptions { out_dir, progress, case_text: text.to_string() };
+    let interrupted = || Python::attach(|py| py.check_signals().is_err());
+    let summary = py.detach(|| run(&mut prepared, &opts, &interrupted)).map_err(to_py)?;
+    json_to_py(py, &summary)
+}
+
+/// Validate a case and describe the model it builds (elements, links, dt, steps, …).
+#[pyfunction]
+#[pyo3(signature = (text, format = "toml"))]
+fn check_case<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<'py, PyDict>> {
+    let mut p = prepare(text, format)?;
+    let d = PyDict::new(py);
+    let e = &p.sim.model.elements;
+    d.set_item("title", &p.title)?;
+    d.set_item("elements", e.len())?;
+    d.set_item("links", p.sim.model.links.len())?;
+    d.set_item("walls", p.sim.model.walls.len())?;
+    d.set_item("materials", p.sim.model.materials.len())?;
+    d.set_item("groups", p.sim.model.groups.names.clone())?;
+    d.set_item("dt", p.sim.dt)?;
+    d.set_item("dt_critical", p.critical.dt_critical)?;
+    d.set_item("dt_cfl", p.critical.dt_cfl)?;
+    d.set_item("omega_power", p.critical.omega_power)?;
+    d.set_item("omega_pair", p.critical.omega_pair)?;
+    let stages: Vec<(String, u64)> = p.stages.iter().map(|s| (s.name.clone(), s.steps)).collect();
+    d.set_item("stages", stages)?;
+    let regions: Vec<(String, usize, f64, f64)> = p.regions.iter().map(|(n, s)| (n.clone(), s.count, s.porosity, s.mean_coordination)).collect();
+    d.set_item("regions", regions)?;
+    // Time a few steps to estimate the run time.
+    let probe = 20u64;
+    let started = std::time::Instant::now();
+    py.detach(|| p.sim.run(probe)).map_err(to_py)?;
+    let per_step = started.elapsed().as_secs_f64() / probe as f64;
+    let total: u64 = p.stages.iter().map(|s| s.steps).sum();
+    d.set_item("steps", total)?;
+    d.set_item("seconds_per_step", per_step)?;
+    d.set_item("estimated_run_time_s", per_step * total as f64)?;
+    Ok(d)
+}
+
+/// Run verification cases (all when `ids` is empty); each result is a dict.
+#[pyfunction]
+#[pyo3(signature = (ids = Vec::new()))]
+fn verify<'py>(py: Python<'py>, ids: Vec<String>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let registry = exdem_core::verify::registry();
+    let known: Vec<&str> = registry.iter().map(|c| c.id).collect();
+    for id in &ids {
+        if !known.iter().any(|k| k == id || k.starts_with(&format!("{id}."))) {
+            return Err(InputError::new_err(format!("verify id = {id}: no such case; known: {}", known.join(", "))));
+        }
+    }
+    let mut out = Vec::new();
+    for case in registry.iter().filter(|c| ids.is_empty() || ids.iter().any(|id| c.id == id || c.id.starts_with(&format!("{id}.")))) {
+        let r = py.detach(|| (case.run)()).map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item("id", r.id)?;
+        d.set_item("measures", r.measures)?;
+        d.set_item("reference", r.reference)?;
+        d.set_item("source", r.source)?;
+        d.set_item("measured", r.measured)?;
+        d.set_item("error", r.error)?;
+        d.set_item("tolerance", r.tolerance)?;
+        d.set_item("passed", r.passed)?;
+        let series = PyDict::new(py);
+        for (name, values) in r.series {
+            series.set_item(name, PyArray1::from_vec(py, values))?;
+        }
+        d.set_item("series", series)?;
+        out.push(d);
+    }
+    Ok(out)
+}
+
+/// A model built from a case, stepped from Python, with its state as numpy arrays.
+#[pyclass(unsendable, module = "exdem._core")]
+struct Simulation {
+    p: Prepared,
+}
+
+fn pairs<'py>(py: Python<'py>, v: &[[f64; 2]]) -> PyResult<Bound<'py, PyAny>> {
+    let flat: Vec<f64> = v.iter().flat_map(|a| [a[0], a[1]]).collect();
+    Ok(PyArray1::from_vec(py, flat).reshape([v.len(), 2])?.into_any())
+}
+
+fn read_pairs(name: &str, a: PyReadonlyArray2<f64>, n: usize) -> PyResult<Vec<[f64; 2]>> {
+    if a.shape() != [n, 2] {
+        return Err(InputError::new_err(format!("{name} shape = {:?}: must be ({n}, 2)", a.shape())));
+    }
+    let s = a.as_slice()?;
+    if let Some(k) = s.iter().position(|v| !v.is_finite()) {
+        return Err(InputError::new_err(format!("{name}[{}] = {}: must be finite", k / 2, s[k])));
+    }
+    Ok(s.chunks(2).map(|c| [c[0], c[1]]).collect())
+}
+
+fn read_values(name: &str, a: PyReadonlyArray1<f64>, n: usize) -> PyResult<Vec<f64>> {
+    let s = a.as_slice()?;
+    if s.len() != n {
+        return Err(InputError::new_err(format!("{name} length = {}: must be {n}", s.len())));
+    }
+    if let Some(k) = s.iter().position(|v| !v.is_finite()) {
+        return Err(InputError::new_err(format!("{name}[{k}] = {}: must be finite", s[k])));
+    }
+    Ok(s.to_vec())
+}
+
+#[pymethods]
+impl Simulation {
+    #[new]
+    #[pyo3(signature = (text, format = "toml"))]
+    fn new(text: &str, format: &str) -> PyResult<Simulation> {
+        Ok(Simulation { p: prepare(text, format)? })
+    }
+
+    /// Take `steps` time steps (GIL released).
+    #[pyo3(signature = (steps = 1))]
+    fn step(&mut self, py: Python<'_>, steps: u64) -> PyResult<()> {
+        let sim = &mut self.p.sim;
+        py.detach(|| sim.run(steps)).map_err(to_py)
+    }
+
+    /// Apply a stage's damping, gravity and walls (by name) without running it; returns its step count.
+    fn use_stage(&mut self, name: &str) -> PyResult<u64> {
+        let stage = self.p.stages.iter().find(|s| s.name == name).cloned().ok_or_else(|| {
+            let names: Vec<&str> = self.p.stages.iter().map(|s| s.name.as_str()).collect();
+            InputError::new_err(format!("stage = {name}: no such stage; defined: {}", names.join(", ")))
+        })?;
+        let sim = &mut self.p.sim;
+        sim.damping = stage.damping;
+        sim.gravity = if stage.gravity { self.p.gravity } else { [0.0, 0.0] };
+        let walls = stage.walls.clone();
+        sim.set_active_walls(&|n| walls.as_ref().map_or(true, |w| w.iter().any(|x| x == n)));
+        Ok(stage.steps)
+    }
+
+    /// Override the integrator damping: mass-proportional α (1/s) and local κ.
+    fn set_damping(&mut self, mass_proportional: f64, local: f64) -> PyResult<()> {
+        if !(mass_proportional >= 0.0 && mass_proportional.is_finite()) || !(0.0..1.0).contains(&local) {
+            return Err(InputError::new_err(format!("damping = ({mass_proportional}, {local}): need α ≥ 0 and 0 ≤ κ < 1")));
+        }
+        self.p.sim.damping = Damping { mass_proportional, local };
+        Ok(())
+    }
+
+    #[getter]
+    fn time(&self) -> f64 {
+        self.p.sim.time
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.p.sim.dt
+    }
+    #[setter]
+    fn set_dt(&mut self, dt: f64) -> PyResult<()> {
+        if !(dt > 0.0 && dt <= self.p.critical.dt_critical) {
+            return Err(InputError::new_err(format!("dt = {dt}: must be > 0 and ≤ the critical step {:.4e} s", self.p.critical.dt_critical)));
+        }
+        self.p.sim.dt = dt;
+        Ok(())
+    }
+    #[getter]
+    fn step_count(&self) -> u64 {
+        self.p.sim.step
+    }
+    #[getter]
+    fn n(&self) -> usize {
+        self.p.sim.model.elements.len()
+    }
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pairs(py, &self.p.sim.model.elements.position)
+    }
+    #[setter]
+    fn set_position(&mut self, a: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let n = self.n();
+        self.p.sim.model.elements.position = read_pairs("position", a, n)?;
+        Ok(())
+    }
+    #[getter]
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pairs(py, &self.p.sim.model.elements.reference)
+    }
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pairs(py, &self.p.sim.model.elements.velocity)
+    }
+    #[setter]
+    fn set_velocity(&mut self, a: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let n = self.n();
+        self.p.sim.model.elements.velocity = read_pairs("velocity", a, n)?;
+        Ok(())
+    }
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.rotation)
+    }
+    #[getter]
+    fn angular_velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.angular_velocity)
+    }
+    #[setter]
+    fn set_angular_velocity(&mut self, a: PyReadonlyArray1<f64>) -> PyResult<()> {
+        let n = self.n();
+        self.p.sim.model.elements.angular_velocity = read_values("angular_velocity", a, n)?;
+        Ok(())
+    }
+    #[getter]
+    fn radius<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.radius)
+    }
+    #[getter]
+    fn mass<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.mass)
+    }
+    #[getter]
+    fn area<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.area)
+    }
+    #[getter]
+    fn material<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.material)
+    }
+    #[getter]
+    fn force<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pairs(py, &self.p.sim.forces.translation)
+    }
+    #[getter]
+    fn moment<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.p.sim.forces.rotation)
+    }
+    /// Link pairs (i, j) as an (n_links, 2) integer array.
+    #[getter]
+    fn links<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let l = &self.p.sim.model.links;
+        let flat: Vec<u32> = l.pairs.iter().flat_map(|p| [p[0], p[1]]).collect();
+        Ok(PyArray1::from_vec(py, flat).reshape([l.len(), 2])?.into_any())
+    }
+    /// Element indices of each named group.
+    #[getter]
+    fn groups<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let g = &self.p.sim.model.groups;
+        for (name, members) in g.names.iter().zip(&g.members) {
+            d.set_item(name, PyArray1::from_slice(py, members))?;
+        }
+        Ok(d)
+    }
+    /// Energy terms (J per model depth).
+    fn energy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let e = self.p.sim.energy();
+        let d = PyDict::new(py);
+        for (k, v) in [
+            ("kinetic", e.kinetic),
+            ("gravity_potential", e.gravity_potential),
+            ("elastic", e.elastic),
+            ("contact_dissipated", e.contact_dissipated),
+            ("damping_dissipated", e.damping_dissipated),
+            ("boundary_work", e.boundary_work),
+            ("balance", e.balance()),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+    /// Critical time step: ω_max by power iteration, 2/ω_max and the CFL estimate.
+    fn critical_step<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.p.sim.critical_step();
+        let d = PyDict::new(py);
+        d.set_item("omega_power", c.omega_power)?;
+        d.set_item("omega_pair", c.omega_pair)?;
+        d.set_item("iterations", c.iterations)?;
+        d.set_item("dt_critical", c.dt_critical)?;
+        d.set_item("dt_cfl", c.dt_cfl)?;
+        Ok(d)
+    }
+    /// Write the current state as one VTK PolyData file.
+    fn write_vtk(&self, path: PathBuf) -> PyResult<()> {
+        write_frame(&self.p.sim, &path).map_err(to_py)
+    }
+    /// Stage names and step counts, in order.
+    #[getter]
+    fn stages(&self) -> Vec<(String, u64)> {
+        self.p.stages.iter().map(|s| (s.name.clone(), s.steps)).collect()
+    }
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("InputError", m.py().get_type::<InputError>())?;
+    m.add("UnstableError", m.py().get_type::<UnstableError>())?;
+    m.add_function(wrap_pyfunction!(run_case, m)?)?;
+    m.add_function(wrap_pyfunction!(check_case, m)?)?;
+    m.add_function(wrap_pyfunction!(verify, m)?)?;
+    m.add_class::<Simulation>()?;
+    Ok(())
+}

@@ -346,6 +346,7 @@ impl Interaction for ElementSprings {
                 out.lines.push(*p);
                 out.kind.push(1);
                 out.normal_force.push(r.normal_force);
+                out.state.push(-1);
             }
         }
     }

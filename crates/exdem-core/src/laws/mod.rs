@@ -50,6 +50,8 @@ pub struct LineSet {
     pub kind: Vec<i32>,
     /// Normal force (N per model depth), compression positive.
     pub normal_force: Vec<f64>,
+    /// Link state (`LinkState` as a number) for links, −1 for contacts.
+    pub state: Vec<i32>,
 }
 
 pub trait Interaction: Send {

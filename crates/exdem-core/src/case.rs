@@ -1,0 +1,904 @@
+//! Case files: a TOML (or JSON, from the Python API) document that fully describes a run —
+//! materials, regions (packings), walls, groups, laws, boundary conditions, time step, stages,
+//! sensors and outputs. Parsing is strict: unknown keys and bad values are errors that name the
+//! field, the value and the rule. The field-by-field reference is docs/case-format.md.
+
+use serde::Deserialize;
+
+use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
+use crate::error::{Error, Result};
+use crate::geom::Wall;
+use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
+use crate::laws::Interaction;
+use crate::material::{Material, Plane};
+use crate::model::{dof, Links, Model};
+use crate::packing::{self, Disc, Lattice, Polygon, RadiusDistribution, RandomSpec};
+use crate::simulation::{CriticalStep, Damping, Simulation};
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    #[serde(default)]
+    pub title: String,
+    #[serde(default)]
+    pub model: ModelSpec,
+    pub material: Vec<MaterialSpec>,
+    pub region: Vec<RegionSpec>,
+    #[serde(default)]
+    pub wall: Vec<WallSpec>,
+    #[serde(default)]
+    pub group: Vec<GroupSpec>,
+    #[serde(default)]
+    pub laws: LawsSpec,
+    pub links: Option<LinksSpec>,
+    #[serde(default)]
+    pub bc: Vec<BcSpec>,
+    #[serde(default)]
+    pub time: TimeSpec,
+    pub stage: Vec<StageSpec>,
+    #[serde(default)]
+    pub sensor: Vec<SensorSpec>,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PlaneSpec {
+    Strain,
+    Stress,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AreaSpec {
+    /// Cell of the power diagram clipped to the region: total mass = ρ × region area.
+    Cell,
+    /// π r² (the paper's literal choice).
+    Disc,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    #[serde(default = "plane_strain")]
+    pub plane: PlaneSpec,
+    #[serde(default = "one")]
+    pub depth: f64,
+    #[serde(default = "earth_gravity")]
+    pub gravity: [f64; 2],
+    #[serde(default = "cell_area")]
+    pub tributary_area: AreaSpec,
+}
+
+impl Default for ModelSpec {
+    fn default() -> Self {
+        ModelSpec { plane: PlaneSpec::Strain, depth: 1.0, gravity: earth_gravity(), tributary_area: AreaSpec::Cell }
+    }
+}
+
+fn plane_strain() -> PlaneSpec {
+    PlaneSpec::Strain
+}
+fn one() -> f64 {
+    1.0
+}
+fn earth_gravity() -> [f64; 2] {
+    [0.0, -9.81]
+}
+fn cell_area() -> AreaSpec {
+    AreaSpec::Cell
+}
+fn yes() -> bool {
+    true
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    pub name: String,
+    #[serde(rename = "E")]
+    pub e: f64,
+    pub nu: f64,
+    pub rho: f64,
+    #[serde(default)]
+    pub friction_angle: f64,
+    #[serde(default)]
+    pub cohesion: f64,
+    #[serde(default)]
+    pub tensile_strength: f64,
+    #[serde(default)]
+    pub damping_ratio: f64,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PackingKind {
+    Hexagonal,
+    Square,
+    Random,
+    Explicit,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DistributionSpec {
+    Uniform,
+    UniformArea,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    pub name: String,
+    pub material: String,
+    pub packing: PackingKind,
+    /// [x0, z0, x1, z1]
+    pub rectangle: Option<[f64; 4]>,
+    pub polygon: Option<Vec<[f64; 2]>>,
+    pub radius: Option<f64>,
+    pub rmin: Option<f64>,
+    pub rmax: Option<f64>,
+    pub distribution: Option<DistributionSpec>,
+    pub porosity: Option<f64>,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default = "overlap_tolerance")]
+    pub overlap_tolerance: f64,
+    pub x: Option<Vec<f64>>,
+    pub z: Option<Vec<f64>>,
+    pub r: Option<Vec<f64>>,
+}
+
+fn overlap_tolerance() -> f64 {
+    1e-3
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    pub name: String,
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+    pub material: String,
+    #[serde(default)]
+    pub velocity: [f64; 2],
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct GroupSpec {
+    pub name: String,
+    /// Only elements of this region.
+    pub region: Option<String>,
+    /// Only elements whose centre lies in [x0, z0, x1, z1].
+    #[serde(rename = "box")]
+    pub bbox: Option<[f64; 4]>,
+    /// The one element nearest to this point (among the others' selection).
+    pub nearest: Option<[f64; 2]>,
+    /// Explicit element indices.
+    pub elements: Option<Vec<u32>>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct LawsSpec {
+    pub element_springs: Option<ElementSpringsSpec>,
+}
+
+impl Default for LawsSpec {
+    fn default() -> Self {
+        LawsSpec { element_springs: Some(ElementSpringsSpec::default()) }
+    }
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ElementSpringsSpec {
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// Normal stiffness (N/m per model depth); default E* l.
+    pub kn: Option<f64>,
+    #[serde(default = "shear_ratio")]
+    pub shear_ratio: f64,
+    /// Verlet skin (m); default half the smallest radius.
+    pub skin: Option<f64>,
+}
+
+impl Default for ElementSpringsSpec {
+    fn default() -> Self {
+        ElementSpringsSpec { enabled: true, kn: None, shear_ratio: shear_ratio(), skin: None }
+    }
+}
+
+fn shear_ratio() -> f64 {
+    0.25
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct LinksSpec {
+    /// Link pairs whose gap is ≤ gap_tolerance · (r_i + r_j) at set-up.
+    #[serde(default = "gap_tolerance")]
+    pub gap_tolerance: f64,
+}
+
+fn gap_tolerance() -> f64 {
+    0.05
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BcKind {
+    Fixed,
+    Velocity,
+    Acceleration,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SineSpec {
+    pub amplitude: f64,
+    pub frequency: f64,
+    #[serde(default)]
+    pub phase: f64,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    pub time: Vec<f64>,
+    pub value: Vec<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct BcSpec {
+    pub group: String,
+    pub kind: BcKind,
+    #[serde(default = "all_dofs")]
+    pub dofs: Vec<String>,
+    pub value: Option<f64>,
+    pub sine: Option<SineSpec>,
+    pub table: Option<TableSpec>,
+}
+
+fn all_dofs() -> Vec<String> {
+    vec!["x".into(), "z".into(), "rot".into()]
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Fixed step (s); must not exceed the critical step.
+    pub dt: Option<f64>,
+    /// dt = safety × critical step when `dt` is not given.
+    #[serde(default = "safety")]
+    pub safety: f64,
+}
+
+impl Default for TimeSpec {
+    fn default() -> Self {
+        TimeSpec { dt: None, safety: safety() }
+    }
+}
+
+fn safety() -> f64 {
+    0.5
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    pub name: String,
+    /// Length of the stage (s); or give `steps`.
+    pub duration: Option<f64>,
+    pub steps: Option<u64>,
+    #[serde(default)]
+    pub mass_damping: f64,
+    #[serde(default)]
+    pub local_damping: f64,
+    #[serde(default = "yes")]
+    pub gravity: bool,
+    /// Names of the walls present in this stage; default all.
+    pub walls: Option<Vec<String>>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    pub name: String,
+    pub group: Option<String>,
+    pub point: Option<[f64; 2]>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    #[serde(default = "yes")]
+    pub vtk: bool,
+    /// Seconds between VTK frames; default: 50 frames over the run.
+    pub frame_interval: Option<f64>,
+    /// Seconds between history rows (sensors, energy); default: 2000 rows over the run.
+    pub history_interval: Option<f64>,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec { vtk: true, frame_interval: None, history_interval: None }
+    }
+}
+
+/// Keys that each table accepts, for suggestions when a key is misspelt.
+fn closest<'a>(word: &str, candidates: &[&'a str]) -> Option<&'a str> {
+    let distance = |a: &str, b: &str| {
+        let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+        let mut row: Vec<usize> = (0..=b.len()).collect();
+        for i in 1..=a.len() {
+            let mut prev = row[0];
+            row[0] = i;
+            for j in 1..=b.len() {
+                let cur = row[j];
+                row[j] = (row[j] + 1).min(row[j - 1] + 1).min(prev + usize::from(a[i - 1] != b[j - 1]));
+                prev = cur;
+            }
+        }
+        row[b.len()]
+    };
+    candidates
+        .iter()
+        .map(|c| (distance(&word.to_lowercase(), &c.to_lowercase()), *c))
+        .filter(|(d, c)| *d <= 2.max(c.len() / 3))
+        .min()
+        .map(|(_, c)| c)
+}
+
+/// Turn serde's messages into one line: field path, what was wrong, and a suggestion.
+fn explain(path: String, message: &str, line: Option<usize>) -> Error {
+    let at = line.map(|l| format!(" (line {l})")).unwrap_or_default();
+    let first = message.lines().next().unwrap_or(message).trim().to_string();
+    if let Some(rest) = first.strip_prefix("unknown field `") {
+        let (key, tail) = rest.split_once('`').unwrap_or((rest, ""));
+        let expected: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+        let hint = closest(key, &expected).map(|s| format!("; did you mean `{s}`?")).unwrap_or_else(|| format!("; accepted keys: {}", expected.join(", ")));
+        let field = if path.is_empty() || path == "." { key.to_string() } else { path.trim_end_matches(&format!(".{key}")).to_string() + "." + key };
+        return Error::input(format!("{field}{at}"), key, format!("unknown key{hint}"));
+    }
+    if let Some(rest) = first.strip_prefix("missing field `") {
+        let key = rest.split('`').next().unwrap_or(rest);
+        let field = if path.is_empty() || path == "." { key.to_string() } else { format!("{path}.{key}") };
+        return Error::input(format!("{field}{at}"), "(missing)", "this field is required");
+    }
+    if let Some(rest) = first.strip_prefix("unknown variant `") {
+        let (word, tail) = rest.split_once('`').unwrap_or((rest, ""));
+        let expected: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+        let hint = closest(word, &expected).map(|s| format!("did you mean `{s}`? ")).unwrap_or_default();
+        return Error::input(format!("{path}{at}"), word, format!("{hint}allowed: {}", expected.join(", ")));
+    }
+    Error::input(format!("{}{at}", if path.is_empty() { "case".to_string() } else { path }), "?", first)
+}
+
+impl CaseFile {
+    pub fn from_toml(text: &str) -> Result<CaseFile> {
+        let line_of = |span: Option<std::ops::Range<usize>>| span.map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+        let de = toml::de::Deserializer::parse(text).map_err(|e| Error::input(format!("case (line {})", line_of(e.span()).unwrap_or(0)), "TOML syntax", e.message().to_string()))?;
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            explain(path, inner.message(), line_of(inner.span()))
+        })
+    }
+
+    pub fn from_json(text: &str) -> Result<CaseFile> {
+        let mut de = serde_json::Deserializer::from_str(text);
+        serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let path = e.path().to_string();
+            explain(path, &e.into_inner().to_string(), None)
+        })
+    }
+}
+
+/// A stage ready to run.
+#[derive(Clone, Debug)]
+pub struct Stage {
+    pub name: String,
+    pub steps: u64,
+    pub damping: Damping,
+    pub gravity: bool,
+    pub walls: Option<Vec<String>>,
+}
+
+/// A sensor: the mean of some elements' motion.
+#[derive(Clone, Debug)]
+pub struct Sensor {
+    pub name: String,
+    pub elements: Vec<u32>,
+}
+
+/// Everything a run needs, built and checked from a case file.
+pub struct Prepared {
+    pub title: String,
+    pub sim: Simulation,
+    pub stages: Vec<Stage>,
+    pub sensors: Vec<Sensor>,
+    pub critical: CriticalStep,
+    pub vtk: bool,
+    pub frame_every: u64,
+    pub history_every: u64,
+    pub gravity: [f64; 2],
+    /// Porosity and coordination of each region as built.
+    pub regions: Vec<(String, packing::PackingStats)>,
+}
+
+fn positive(field: String, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::input(field, v, "must be a finite number > 0"))
+    }
+}
+
+fn finite_all(field: &str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(k) => Err(Error::input(format!("{field}[{k}]"), values[k], "must be finite")),
+        None => Ok(()),
+    }
+}
+
+fn unique<'a>(what: &str, names: impl Iterator<Item = &'a str>) -> Result<()> {
+    let mut seen = std::collections::HashSet::new();
+    for n in names {
+        if n.is_empty() {
+            return Err(Error::input(format!("{what}.name"), "\"\"", "names must not be empty"));
+        }
+        if !seen.insert(n) {
+            return Err(Error::input(format!("{what}[{n}].name"), n, "names must be unique"));
+        }
+    }
+    Ok(())
+}
+
+fn lookup(field: String, name: &str, names: &[&str]) -> Result<usize> {
+    names.iter().position(|n| *n == name).ok_or_else(|| {
+        let hint = closest(name, names).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
+        Error::input(field, name, format!("no such name; defined: {}{hint}", names.join(", ")))
+    })
+}
+
+fn region_domain(at: &str, r: &RegionSpec) -> Result<Option<Polygon>> {
+    let poly = match (&r.rectangle, &r.polygon) {
+        (Some(_), Some(_)) => return Err(Error::input(format!("{at}.polygon"), "both given", "give either rectangle or polygon")),
+        (Some([x0, z0, x1, z1]), None) => {
+            finite_all(&format!("{at}.rectangle"), &[*x0, *z0, *x1, *z1])?;
+            if !(x1 > x0 && z1 > z0) {
+                return Err(Error::input(format!("{at}.rectangle"), format!("[{x0}, {z0}, {x1}, {z1}]"), "needs x1 > x0 and z1 > z0"));
+            }
+            Polygon::rectangle(*x0, *z0, *x1, *z1)
+        }
+        (None, Some(v)) => {
+            let poly = Polygon { vertices: v.clone() };
+            poly.validate().map_err(|m| Error::input(format!("{at}.polygon"), format!("{} vertices", v.len()), m))?;
+            poly
+        }
+        (None, None) => return Ok(None),
+    };
+    Ok(Some(poly))
+}
+
+fn region_discs(at: &str, r: &RegionSpec, domain: Option<&Polygon>) -> Result<Vec<Disc>> {
+    let need_domain = || domain.ok_or_else(|| Error::input(format!("{at}.rectangle"), "(missing)", "this packing needs a rectangle or polygon"));
+    let need = |name: &str, v: Option<f64>| v.ok_or_else(|| Error::input(format!("{at}.{name}"), "(missing)", format!("required for packing = {:?}", r.packing).to_lowercase()));
+    let wrap = |m: String| {
+        // Packing messages start with the field name they concern, e.g. "packing.porosity = …".
+        match m.split_once(" = ") {
+            Some((f, rest)) if f.starts_with("packing.") => {
+                let (value, rule) = rest.split_once(": ").unwrap_or((rest, ""));
+                Error::input(format!("{at}.{}", &f["packing.".len()..]), value, rule.to_string())
+            }
+            _ => Error::input(at.to_string(), "packing", m),
+        }
+    };
+    let discs = match r.packing {
+        PackingKind::Hexagonal | PackingKind::Square => {
+            let radius = positive(format!("{at}.radius"), need("radius", r.radius)?)?;
+            let kind = if r.packing == PackingKind::Hexagonal { Lattice::Hexagonal } else { Lattice::Square };
+            packing::lattice(need_domain()?, kind, radius).map_err(wrap)?
+        }
+        PackingKind::Random => {
+            let spec = RandomSpec {
+                rmin: need("rmin", r.rmin)?,
+                rmax: need("rmax", r.rmax)?,
+                distribution: match r.distribution.unwrap_or(DistributionSpec::Uniform) {
+                    DistributionSpec::Uniform => RadiusDistribution::Uniform,
+                    DistributionSpec::UniformArea => RadiusDistribution::UniformArea,
+                },
+                porosity: need("porosity", r.porosity)?,
+                seed: r.seed,
+                overlap_tolerance: r.overlap_tolerance,
+            };
+            packing::random(need_domain()?, &spec).map_err(wrap)?
+        }
+        PackingKind::Explicit => {
+            let (x, z, rad) = match (&r.x, &r.z, &r.r) {
+                (Some(x), Some(z), Some(rad)) => (x, z, rad),
+                _ => return Err(Error::input(format!("{at}.x"), "(missing)", "an explicit packing needs x, z and r arrays")),
+            };
+            if x.len() != z.len() || x.len() != rad.len() {
+                return Err(Error::input(format!("{at}.r"), format!("{} x, {} z, {} r", x.len(), z.len(), rad.len()), "x, z and r must have the same length"));
+            }
+            finite_all(&format!("{at}.x"), x)?;
+            finite_all(&format!("{at}.z"), z)?;
+            for (k, &rk) in rad.iter().enumerate() {
+                positive(format!("{at}.r[{k}]"), rk)?;
+            }
+            (0..x.len()).map(|k| Disc { x: x[k], z: z[k], r: rad[k] }).collect()
+        }
+    };
+    if discs.is_empty() {
+        return Err(Error::input(format!("{at}.packing"), format!("{:?}", r.packing).to_lowercase(), "the region holds no element; make it larger or the discs smaller"));
+    }
+    Ok(discs)
+}
+
+fn select_group(at: &str, g: &GroupSpec, model: &Model, region_names: &[&str]) -> Result<Vec<u32>> {
+    let e = &model.elements;
+    if g.region.is_none() && g.bbox.is_none() && g.nearest.is_none() && g.elements.is_none() {
+        return Err(Error::input(format!("{at}"), &g.name, "a group needs at least one of region, box, nearest, elements"));
+    }
+    let mut members: Vec<u32> = match &g.elements {
+        Some(list) => {
+            if let Some(&bad) = list.iter().find(|&&i| i as usize >= e.len()) {
+                return Err(Error::input(format!("{at}.elements"), bad, format!("element index out of range (the model has {} elements)", e.len())));
+            }
+            list.clone()
+        }
+        None => (0..e.len() as u32).collect(),
+    };
+    if let Some(name) = &g.region {
+        let r = lookup(format!("{at}.region"), name, region_names)? as u32;
+        members.retain(|&i| e.region[i as usize] == r);
+    }
+    if let Some([x0, z0, x1, z1]) = g.bbox {
+        members.retain(|&i| {
+            let p = e.position[i as usize];
+            p[0] >= x0 && p[0] <= x1 && p[1] >= z0 && p[1] <= z1
+        });
+    }
+    if let Some(p) = g.nearest {
+        let d2 = |i: u32| {
+            let q = e.position[i as usize];
+            (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)
+        };
+        members = members.into_iter().min_by(|&a, &b| d2(a).total_cmp(&d2(b))).into_iter().collect();
+    }
+    if members.is_empty() {
+        return Err(Error::input(format!("{at}"), &g.name, "the selection is empty: no element matches region/box/nearest"));
+    }
+    Ok(members)
+}
+
+fn prescription(at: &str, b: &BcSpec) -> Result<Prescription> {
+    let given = [b.value.is_some(), b.sine.is_some(), b.table.is_some()].iter().filter(|x| **x).count();
+    let function = || -> Result<TimeFunction> {
+        if given != 1 {
+            return Err(Error::input(format!("{at}.value"), format!("{given} given"), "give exactly one of value, sine, table for a velocity or acceleration"));
+        }
+        let f = if let Some(v) = b.value {
+            TimeFunction::Constant(v)
+        } else if let Some(s) = &b.sine {
+            TimeFunction::Sine { amplitude: s.amplitude, frequency: s.frequency, phase: s.phase }
+        } else {
+            let t = b.table.as_ref().unwrap();
+            TimeFunction::Table { time: t.time.clone(), value: t.value.clone() }
+        };
+        f.validate(at)?;
+        Ok(f)
+    };
+    Ok(match b.kind {
+        BcKind::Fixed => {
+            if given != 0 {
+                return Err(Error::input(format!("{at}.value"), "given", "a fixed condition takes no value"));
+            }
+            Prescription::Fixed
+        }
+        BcKind::Velocity => Prescription::Velocity(function()?),
+        BcKind::Acceleration => Prescription::Acceleration(function()?),
+    })
+}
+
+impl CaseFile {
+    /// Build the model, laws, conditions, time step and stages; every rule checked here.
+    pub fn prepare(&self) -> Result<Prepared> {
+        let spec = &self.model;
+        positive("model.depth".into(), spec.depth)?;
+        finite_all("model.gravity", &spec.gravity)?;
+        if self.material.is_empty() {
+            return Err(Error::input("material", "[]", "define at least one [[material]]"));
+        }
+        unique("material", self.material.iter().map(|m| m.name.as_str()))?;
+        let materials: Vec<Material> = self
+            .material
+            .iter()
+            .map(|m| {
+                let mat = Material {
+                    name: m.name.clone(),
+                    youngs_modulus: m.e,
+                    poisson_ratio: m.nu,
+                    density: m.rho,
+                    friction_angle: m.friction_angle,
+                    cohesion: m.cohesion,
+                    tensile_strength: m.tensile_strength,
+                    damping_ratio: m.damping_ratio,
+                };
+                mat.validate(&format!("material[{}]", m.name)).map(|_| mat)
+            })
+            .collect::<Result<_>>()?;
+        let material_names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
+        let mut model = Model::new(materials);
+        model.depth = spec.depth;
+        model.plane = match spec.plane {
+            PlaneSpec::Strain => Plane::Strain,
+            PlaneSpec::Stress => Plane::Stress,
+        };
+
+        if self.region.is_empty() {
+            return Err(Error::input("region", "[]", "define at least one [[region]] of elements"));
+        }
+        unique("region", self.region.iter().map(|r| r.name.as_str()))?;
+        let region_names: Vec<&str> = self.region.iter().map(|r| r.name.as_str()).collect();
+        let mut regions = Vec::new();
+        for (k, r) in self.region.iter().enumerate() {
+            let at = format!("region[{}]", r.name);
+            let mat = lookup(format!("{at}.material"), &r.material, &material_names)?;
+            let domain = region_domain(&at, r)?;
+            let discs = region_discs(&at, r, domain.as_ref())?;
+            let areas = match (spec.tributary_area, &domain) {
+                (AreaSpec::Disc, _) => discs.iter().map(|d| std::f64::consts::PI * d.r * d.r).collect(),
+                (AreaSpec::Cell, Some(poly)) => packing::tributary_areas(poly, &discs),
+                (AreaSpec::Cell, None) => {
+                    return Err(Error::input(format!("{at}.rectangle"), "(missing)", "model.tributary_area = \"cell\" needs the region's rectangle or polygon; give one or use \"disc\""))
+                }
+            };
+            if let Some(poly) = &domain {
+                regions.push((r.name.clone(), packing::stats(poly, &discs, 0.01)));
+            }
+            let rho = model.materials[mat].density;
+            for (d, a) in discs.iter().zip(areas) {
+                if !(a > 0.0) {
+                    return Err(Error::input(format!("{at}"), format!("element at ({}, {})", d.x, d.z), "its tributary area is zero: the disc lies outside the region"));
+                }
+                model.elements.push([d.x, d.z], d.r, a, mat as u32, k as u32, rho, spec.depth);
+            }
+        }
+        for (k, r) in self.region.iter().enumerate() {
+            let members = (0..model.elements.len() as u32).filter(|&i| model.elements.region[i as usize] == k as u32).collect();
+            model.groups.add(&r.name, members)?;
+        }
+
+        unique("wall", self.wall.iter().map(|w| w.name.as_str()))?;
+        for w in &self.wall {
+            let at = format!("wall[{}]", w.name);
+            finite_all(&format!("{at}.from"), &w.from)?;
+            finite_all(&format!("{at}.to"), &w.to)?;
+            finite_all(&format!("{at}.velocity"), &w.velocity)?;
+            let material = lookup(format!("{at}.material"), &w.material, &material_names)?;
+            model.walls.push(Wall { name: w.name.clone(), a: w.from, b: w.to, material, velocity: w.velocity, active: true });
+        }
+        model.check_walls()?;
+
+        for g in &self.group {
+            let at = format!("group[{}]", g.name);
+            if region_names.contains(&g.name.as_str()) {
+                return Err(Error::input(format!("{at}.name"), &g.name, "a region of this name already defines this group"));
+            }
+            let members = select_group(&at, g, &model, &region_names)?;
+            model.groups.add(&g.name, members)?;
+        }
+
+        if let Some(l) = &self.links {
+            if !(l.gap_tolerance >= 0.0 && l.gap_tolerance < 1.0) {
+                return Err(Error::input("links.gap_tolerance", l.gap_tolerance, "must be in [0, 1) (a fraction of r_i + r_j)"));
+            }
+            model.links = Links::build(&model.elements, l.gap_tolerance);
+        }
+
+        let rmin = model.elements.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let mut laws: Vec<Box<dyn Interaction>> = Vec::new();
+        if let Some(es) = &self.laws.element_springs {
+            if es.enabled {
+                if let Some(kn) = es.kn {
+                    positive("laws.element_springs.kn".into(), kn)?;
+                }
+                if !(es.shear_ratio >= 0.0 && es.shear_ratio.is_finite()) {
+                    return Err(Error::input("laws.element_springs.shear_ratio", es.shear_ratio, "must be >= 0"));
+                }
+                let skin = positive("laws.element_springs.skin".into(), es.skin.unwrap_or(0.5 * rmin))?;
+                laws.push(Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: es.kn, shear_ratio: es.shear_ratio, skin })));
+            }
+        }
+        if laws.is_empty() {
+            return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs)"));
+        }
+
+        let group_names: Vec<String> = model.groups.names.clone();
+        let group_refs: Vec<&str> = group_names.iter().map(|s| s.as_str()).collect();
+        let mut conditions = Vec::new();
+        for (k, b) in self.bc.iter().enumerate() {
+            let at = format!("bc[{k}]");
+            let g = lookup(format!("{at}.group"), &b.group, &group_refs)?;
+            let mut dofs = 0u8;
+            for d in &b.dofs {
+                dofs |= match d.as_str() {
+                    "x" => dof::X,
+                    "z" => dof::Z,
+                    "rot" => dof::ROT,
+                    other => return Err(Error::input(format!("{at}.dofs"), other, "each dof is one of \"x\", \"z\", \"rot\"")),
+                };
+            }
+            if dofs == 0 {
+                return Err(Error::input(format!("{at}.dofs"), "[]", "name at least one dof"));
+            }
+            conditions.push(BoundaryCondition { group: b.group.clone(), elements: model.groups.members[g].clone(), dofs, prescription: prescription(&at, b)? });
+        }
+
+        let gravity = spec.gravity;
+        let mut sim = Simulation::new(model, laws, conditions, gravity, 1.0)?;
+        let critical = sim.critical_step();
+        if !(self.time.safety > 0.0 && self.time.safety <= 1.0) {
+            return Err(Error::input("time.safety", self.time.safety, "must be in (0, 1]"));
+        }
+        sim.dt = match self.time.dt {
+            Some(dt) => {
+                positive("time.dt".into(), dt)?;
+                if dt > critical.dt_critical {
+                    return Err(Error::input("time.dt", dt, format!("above the critical step {:.4e} s (2/ω_max); the run would be unstable", critical.dt_critical)));
+                }
+                dt
+            }
+            None => {
+                if !critical.dt_critical.is_finite() {
+                    return Err(Error::input("time.dt", "(missing)", "no spring in the model bounds the step; give time.dt"));
+                }
+                self.time.safety * critical.dt_critical
+            }
+        };
+
+        if self.stage.is_empty() {
+            return Err(Error::input("stage", "[]", "define at least one [[stage]]"));
+        }
+        unique("stage", self.stage.iter().map(|s| s.name.as_str()))?;
+        let wall_names: Vec<&str> = self.wall.iter().map(|w| w.name.as_str()).collect();
+        let mut stages = Vec::new();
+        for s in &self.stage {
+            let at = format!("stage[{}]", s.name);
+            let steps = match (s.duration, s.steps) {
+                (Some(d), None) => (positive(format!("{at}.duration"), d)? / sim.dt).ceil() as u64,
+                (None, Some(n)) if n > 0 => n,
+                (None, Some(n)) => return Err(Error::input(format!("{at}.steps"), n, "must be > 0")),
+                _ => return Err(Error::input(format!("{at}.duration"), "(missing)", "give exactly one of duration or steps")),
+            };
+            if !(s.mass_damping >= 0.0 && s.mass_damping.is_finite()) {
+                return Err(Error::input(format!("{at}.mass_damping"), s.mass_damping, "must be >= 0 (1/s)"));
+            }
+            if !(0.0..1.0).contains(&s.local_damping) {
+                return Err(Error::input(format!("{at}.local_damping"), s.local_damping, "must be in [0, 1)"));
+            }
+            if let Some(ws) = &s.walls {
+                for w in ws {
+                    lookup(format!("{at}.walls"), w, &wall_names)?;
+                }
+            }
+            stages.push(Stage {
+                name: s.name.clone(),
+                steps,
+                damping: Damping { mass_proportional: s.mass_damping, local: s.local_damping },
+                gravity: s.gravity,
+                walls: s.walls.clone(),
+            });
+        }
+
+        unique("sensor", self.sensor.iter().map(|s| s.name.as_str()))?;
+        let mut sensors = Vec::new();
+        for s in &self.sensor {
+            let at = format!("sensor[{}]", s.name);
+            let elements = match (&s.group, s.point) {
+                (Some(g), None) => sim.model.groups.members[lookup(format!("{at}.group"), g, &group_refs)?].clone(),
+                (None, Some(p)) => {
+                    finite_all(&format!("{at}.point"), &p)?;
+                    let e = &sim.model.elements;
+                    let d2 = |i: usize| (e.position[i][0] - p[0]).powi(2) + (e.position[i][1] - p[1]).powi(2);
+                    vec![(0..e.len()).min_by(|&a, &b| d2(a).total_cmp(&d2(b))).unwrap() as u32]
+                }
+                _ => return Err(Error::input(format!("{at}.group"), "(missing)", "give exactly one of group or point")),
+            };
+            sensors.push(Sensor { name: s.name.clone(), elements });
+        }
+
+        let total_steps: u64 = stages.iter().map(|s| s.steps).sum();
+        let every = |interval: Option<f64>, field: &str, default_count: u64| -> Result<u64> {
+            match interval {
+                Some(t) => Ok(((positive(field.into(), t)? / sim.dt).round() as u64).max(1)),
+                None => Ok((total_steps / default_count).max(1)),
+            }
+        };
+        let frame_every = every(self.output.frame_interval, "output.frame_interval", 50)?;
+        let history_every = every(self.output.history_interval, "output.history_interval", 2000)?;
+        Ok(Prepared { title: self.title.clone(), sim, stages, sensors, critical, vtk: self.output.vtk, frame_every, history_every, gravity, regions })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+title = "two layers"
+[[material]]
+name = "sand"
+E = 1e7
+nu = 0.3
+rho = 2000
+friction_angle = 30
+[[region]]
+name = "block"
+material = "sand"
+packing = "hexagonal"
+rectangle = [0, 0, 1, 0.5]
+radius = 0.05
+[[wall]]
+name = "floor"
+from = [-1, 0]
+to = [2, 0]
+material = "sand"
+[[group]]
+name = "bottom"
+region = "block"
+box = [-1, -1, 2, 0.06]
+[[bc]]
+group = "bottom"
+kind = "fixed"
+[[stage]]
+name = "settle"
+duration = 0.01
+"#;
+
+    #[test]
+    fn a_good_case_builds() {
+        let p = CaseFile::from_toml(GOOD).unwrap().prepare().unwrap();
+        assert_eq!(p.sim.model.elements.len(), 10 * 5 - 2);
+        assert!(p.sim.dt > 0.0 && p.sim.dt < p.critical.dt_critical);
+        let total: f64 = p.sim.model.elements.area.iter().sum();
+        assert!((total - 0.5).abs() < 1e-9, "cell areas sum to the region area, got {total}");
+    }
+
+    fn error_of(text: &str) -> String {
+        match CaseFile::from_toml(text).and_then(|c| c.prepare().map(|_| ())) {
+            Err(e) => e.to_string(),
+            Ok(()) => panic!("expected an error for\n{text}"),
+        }
+    }
+
+    #[test]
+    fn misspelt_key_gets_a_suggestion() {
+        let msg = error_of(&GOOD.replace("friction_angle", "frction_angle"));
+        assert!(msg.contains("frction_angle") && msg.contains("did you mean `friction_angle`"), "{msg}");
+        assert!(msg.starts_with("material[0]"), "{msg}");
+    }
+
+    #[test]
+    fn bad_values_name_the_field() {
+        for (from, to, field) in [
+            ("nu = 0.3", "nu = 0.5", "material[sand].nu"),
+            ("E = 1e7", "E = -1e7", "material[sand].E"),
+            ("radius = 0.05", "radius = -0.05", "region[block].radius"),
+            ("kind = \"fixed\"", "kind = \"fixd\"", "bc[0].kind"),
+            ("duration = 0.01", "duration = 0.01\ndt = 1.0", "time.dt"),
+            ("box = [-1, -1, 2, 0.06]", "box = [5, 5, 6, 6]", "group[bottom]"),
+        ] {
+            let text = if field == "time.dt" { GOOD.replace(from, from).replace("[[stage]]", "[time]\ndt = 1.0\n[[stage]]") } else { GOOD.replace(from, to) };
+            let msg = error_of(&text);
+            assert!(msg.starts_with(field), "{field}: {msg}");
+            assert_eq!(msg.lines().count(), 1, "{msg}");
+        }
+    }
+}

@@ -1,0 +1,208 @@
+"""The Python API: a simulation object over the Rust engine, its state as numpy arrays.
+
+Interaction laws (selected in the case's ``[laws]`` table):
+
+``element_springs`` — plain DEM contact, active only while two discs overlap.
+    Normal force (compression only, N per metre of depth)::
+
+        f_n = max(0, k_n δ + c_n δ̇),   δ = r_i + r_j − |x_j − x_i|,   c_n = 2 ζ √(m_eff k_n)
+
+    with ``k_n = E* l`` by default (``E* = 2 E_i E_j / (E_i + E_j)``, l the model depth) and
+    ``m_eff = m_i m_j / (m_i + m_j)``. Tangential force: an incremental spring
+    ``f_t += k_s v_t dt`` with the rotation-consistent sliding velocity
+    ``v_t = (v_j − v_i)·t − (r_i ω_i + r_j ω_j)``, capped by Coulomb ``|f_t| ≤ μ f_n + c l 2 r_eff``
+    (μ = tan φ of the weaker material, ``k_s = shear_ratio · k_n``). Moments ``M_i = r_i f_t``.
+    Walls are segments of infinite mass.
+
+Integration: leapfrog (velocity-Verlet form), ``dt = safety · 2/ω_max`` with ω_max from power
+iteration on the assembled M⁻¹K. Units: SI throughout (m, s, kg, N, Pa); forces and energies are
+per metre of model depth.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from . import _core
+from .case import load_case
+
+
+def run(case: str | Path | Mapping[str, Any], out: str | Path, progress: bool = True) -> dict:
+    """Run every stage of ``case`` and write results into ``out``; returns the summary dict.
+
+    Writes ``elements.pvd`` + ``vtk/frame_*.vtp`` (ParaView), ``energy.csv``,
+    ``sensor_<name>.csv``, ``elements_final.csv`` and ``summary.json``.
+    """
+    text, fmt = load_case(case)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    return _core.run_case(text, str(out), format=fmt, progress=progress)
+
+
+def check(case: str | Path | Mapping[str, Any]) -> dict:
+    """Validate ``case`` and describe the model: elements, links, dt, steps, estimated run time."""
+    text, fmt = load_case(case)
+    return _core.check_case(text, format=fmt)
+
+
+def verify(ids: Iterable[str] = ()) -> list[dict]:
+    """Run verification cases (all by default, or those whose id or id prefix is given).
+
+    Each result has ``id, measures, reference, source, measured, error, tolerance, passed`` and
+    ``series`` (the data behind its figure).
+    """
+    return _core.verify(list(ids))
+
+
+class Simulation:
+    """A model built from a case, stepped from Python.
+
+    Arrays are numpy copies of the engine's structure-of-arrays state; assign to the writable
+    ones (``position``, ``velocity``, ``angular_velocity``) to change the state::
+
+        sim = exdem.Simulation("case.toml")
+        sim.use_stage("shake")
+        sim.step(1000)
+        x = sim.position          # (n, 2) array of [x, z] in metres
+    """
+
+    def __init__(self, case: str | Path | Mapping[str, Any]):
+        text, fmt = load_case(case)
+        self._sim = _core.Simulation(text, format=fmt)
+
+    def step(self, steps: int = 1) -> None:
+        """Advance ``steps`` time steps. Raises :class:`exdem.UnstableError` if the run blows up."""
+        if int(steps) < 0:
+            raise _core.InputError(f"steps = {steps}: must be >= 0")
+        self._sim.step(int(steps))
+
+    def use_stage(self, name: str) -> int:
+        """Apply a stage's damping, gravity and active walls; returns the stage's step count."""
+        return self._sim.use_stage(name)
+
+    def run_stage(self, name: str) -> None:
+        """Apply a stage and run all its steps."""
+        self.step(self.use_stage(name))
+
+    def set_damping(self, mass_proportional: float = 0.0, local: float = 0.0) -> None:
+        """Integrator damping: force −α m v (α in 1/s) and local non-viscous −κ |F| sign(v)."""
+        self._sim.set_damping(float(mass_proportional), float(local))
+
+    def energy(self) -> dict:
+        """Energy terms (J per metre of depth): kinetic, gravity_potential, elastic,
+        contact_dissipated, damping_dissipated, boundary_work and their balance."""
+        return self._sim.energy()
+
+    def critical_step(self) -> dict:
+        """ω_max by power iteration on M⁻¹K, the critical step 2/ω_max and the CFL estimate d_min/v_p."""
+        return self._sim.critical_step()
+
+    def write_vtk(self, path: str | Path) -> None:
+        """Write the current state as a VTK PolyData (.vtp) file for ParaView."""
+        self._sim.write_vtk(str(path))
+
+    @property
+    def n(self) -> int:
+        """Number of elements."""
+        return self._sim.n
+
+    @property
+    def time(self) -> float:
+        return self._sim.time
+
+    @property
+    def dt(self) -> float:
+        """Time step (s); may be set to any value up to the critical step."""
+        return self._sim.dt
+
+    @dt.setter
+    def dt(self, value: float) -> None:
+        self._sim.dt = float(value)
+
+    @property
+    def step_count(self) -> int:
+        return self._sim.step_count
+
+    @property
+    def stages(self) -> list[tuple[str, int]]:
+        return self._sim.stages
+
+    @property
+    def groups(self) -> dict[str, np.ndarray]:
+        """Element indices of each named group (regions are groups too)."""
+        return self._sim.groups
+
+    @property
+    def position(self) -> np.ndarray:
+        """Current centres, (n, 2) as [x, z] (m)."""
+        return self._sim.position
+
+    @position.setter
+    def position(self, value: np.ndarray) -> None:
+        self._sim.position = np.ascontiguousarray(value, dtype=np.float64)
+
+    @property
+    def reference(self) -> np.ndarray:
+        """Reference centres X_i, (n, 2) (m)."""
+        return self._sim.reference
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """u = x − X, (n, 2) (m)."""
+        return self.position - self.reference
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """(n, 2) (m/s)."""
+        return self._sim.velocity
+
+    @velocity.setter
+    def velocity(self, value: np.ndarray) -> None:
+        self._sim.velocity = np.ascontiguousarray(value, dtype=np.float64)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """Rotation (rad), counter-clockwise with x right and z up."""
+        return self._sim.rotation
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        return self._sim.angular_velocity
+
+    @angular_velocity.setter
+    def angular_velocity(self, value: np.ndarray) -> None:
+        self._sim.angular_velocity = np.ascontiguousarray(value, dtype=np.float64)
+
+    @property
+    def radius(self) -> np.ndarray:
+        return self._sim.radius
+
+    @property
+    def mass(self) -> np.ndarray:
+        """m_i = ρ A_i l (kg)."""
+        return self._sim.mass
+
+    @property
+    def area(self) -> np.ndarray:
+        """Tributary area A_i (m²)."""
+        return self._sim.area
+
+    @property
+    def material(self) -> np.ndarray:
+        return self._sim.material
+
+    @property
+    def force(self) -> np.ndarray:
+        """Interaction forces of the last evaluation, (n, 2) (N per metre of depth)."""
+        return self._sim.force
+
+    @property
+    def moment(self) -> np.ndarray:
+        return self._sim.moment
+
+    @property
+    def links(self) -> np.ndarray:
+        """Linked pairs (i, j) made at set-up, (n_links, 2)."""
+        return self._sim.links

@@ -1,0 +1,92 @@
+"""The ``exdem`` command: run, check and verify cases."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from . import __version__
+from ._core import InputError, UnstableError
+from .api import check, run, verify
+
+
+def _finite(x):
+    return x if isinstance(x, (int, float)) and math.isfinite(x) else None
+
+
+def _cmd_run(args) -> int:
+    summary = run(args.case, args.out, progress=sys.stderr.isatty())
+    print(f"{summary['elements']} elements, {summary['steps']} steps in {summary['wall_time_s']:.1f} s")
+    print(f"results in {args.out}: elements.pvd (ParaView), energy.csv, summary.json")
+    return 0
+
+
+def _cmd_check(args) -> int:
+    s = check(args.case)
+    print(f"case: {s['title'] or args.case}")
+    print(f"elements: {s['elements']}   links: {s['links']}   walls: {s['walls']}   materials: {s['materials']}")
+    for name, count, porosity, coordination in s["regions"]:
+        print(f"  region {name}: {count} elements, porosity {porosity:.4f}, mean coordination {coordination:.2f}")
+    print(f"dt: {s['dt']:.4e} s   critical 2/ω_max: {s['dt_critical']:.4e} s   CFL d_min/v_p: {s['dt_cfl']:.4e} s")
+    stages = ", ".join(f"{n} ({k} steps)" for n, k in s["stages"])
+    print(f"stages: {stages}")
+    print(f"steps: {s['steps']}   estimated run time: {s['estimated_run_time_s']:.1f} s")
+    return 0
+
+
+def _cmd_verify(args) -> int:
+    results = verify(args.ids)
+    for r in results:
+        if args.json:
+            row = {k: r[k] for k in ("id", "measures", "reference", "source", "measured", "error", "tolerance", "passed")}
+            for k in ("reference", "measured", "error", "tolerance"):
+                row[k] = _finite(row[k])
+            print(json.dumps(row), flush=True)
+        else:
+            mark = "PASS" if r["passed"] else "FAIL"
+            print(f"{mark} {r['id']:<24} measured {r['measured']:.6g}  reference {r['reference']:.6g}  "
+                  f"error {r['error']:.3e} (tolerance {r['tolerance']:.1e})")
+            print(f"     {r['measures']}; reference: {r['source']}")
+    if not args.json:
+        passed = sum(r["passed"] for r in results)
+        print(f"{passed} passed, {len(results) - passed} failed")
+    return 0 if all(r["passed"] for r in results) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="exdem", description="2-D Extended Distinct Element Method")
+    parser.add_argument("--version", action="version", version=f"exdem {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run every stage of a case file")
+    p.add_argument("case", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("check", help="validate a case file and print the model summary")
+    p.add_argument("case", type=Path)
+    p.set_defaults(func=_cmd_check)
+    p = sub.add_parser("verify", help="run the verification suite")
+    p.add_argument("ids", nargs="*", help="case ids or prefixes (default: all)")
+    p.add_argument("--json", action="store_true", help="one JSON object per case per line")
+    p.set_defaults(func=_cmd_verify)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (InputError, FileNotFoundError) as e:
+        print(f"exdem: error: {e}", file=sys.stderr)
+        return 2
+    except UnstableError as e:
+        print(f"exdem: {e}", file=sys.stderr)
+        return 3
+    except OSError as e:
+        print(f"exdem: {e}", file=sys.stderr)
+        return 4
+    except KeyboardInterrupt:
+        print("exdem: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
