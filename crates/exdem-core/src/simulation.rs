@@ -23,7 +23,8 @@ pub struct Energy {
     /// −Σ m g·(x − X): zero in the reference configuration.
     pub gravity_potential: f64,
     pub elastic: f64,
-    /// Dashpots, friction and released springs in the laws.
+    /// Work of the interaction forces not stored as elastic energy: dashpots, friction, springs
+    /// released on separation (for undamped laws: the integrator's energy error).
     pub contact_dissipated: f64,
     /// Mass-proportional and local damping of the integrator.
     pub damping_dissipated: f64,
@@ -73,6 +74,10 @@ pub struct Simulation {
     bc_of: Vec<[u16; 3]>,
     damping_dissipated: f64,
     boundary_work: f64,
+    /// Work of the interaction forces on the elements, as the integrator applies them.
+    interaction_work: f64,
+    /// Elastic energy at the first force evaluation.
+    elastic_origin: Option<f64>,
     evaluated: bool,
 }
 
@@ -98,6 +103,8 @@ impl Simulation {
             bc_of: vec![[NO_BC; 3]; n],
             damping_dissipated: 0.0,
             boundary_work: 0.0,
+            interaction_work: 0.0,
+            elastic_origin: None,
             evaluated: false,
         };
         sim.apply_conditions()?;
@@ -153,6 +160,9 @@ impl Simulation {
         for law in &mut self.laws {
             law.add_forces(&self.model, dt, &mut self.forces);
         }
+        if self.elastic_origin.is_none() {
+            self.elastic_origin = Some(self.laws.iter().map(|l| l.energy().elastic).sum());
+        }
         self.evaluated = true;
     }
 
@@ -172,11 +182,12 @@ impl Simulation {
         let g = self.gravity;
         for i in 0..e.len() {
             for d in 0..3 {
-                let (m, force, v) = if d < 2 {
-                    (e.mass[i], self.forces.translation[i][d] + e.mass[i] * g[d], &mut e.velocity[i][d])
+                let (m, internal, weight, v) = if d < 2 {
+                    (e.mass[i], self.forces.translation[i][d], e.mass[i] * g[d], &mut e.velocity[i][d])
                 } else {
-                    (e.inertia[i], self.forces.rotation[i], &mut e.angular_velocity[i])
+                    (e.inertia[i], self.forces.rotation[i], 0.0, &mut e.angular_velocity[i])
                 };
+                let force = internal + weight;
                 let old = *v;
                 let c = self.bc_of[i][d];
                 if c != NO_BC {
@@ -185,12 +196,14 @@ impl Simulation {
                     // Work of the reaction that enforces the motion.
                     let reaction = m * (*v - old) / h - force;
                     self.boundary_work += reaction * 0.5 * (old + *v) * h;
+                    self.interaction_work += internal * 0.5 * (old + *v) * h;
                     continue;
                 }
                 let local = -kappa * force.abs() * old.signum();
                 let new = (old * (1.0 - 0.5 * alpha * h) + h * (force + local) / m) / (1.0 + 0.5 * alpha * h);
                 let mean = 0.5 * (old + new);
                 self.damping_dissipated += (alpha * m * mean - local) * mean * h;
+                self.interaction_work += internal * mean * h;
                 *v = new;
             }
         }
@@ -259,12 +272,15 @@ impl Simulation {
             let u = e.displacement(i);
             out.gravity_potential -= e.mass[i] * (self.gravity[0] * u[0] + self.gravity[1] * u[1]);
         }
+        let mut wall_work = 0.0;
         for law in &self.laws {
             let l = law.energy();
             out.elastic += l.elastic;
-            out.contact_dissipated += l.dissipated;
-            out.boundary_work += l.wall_work;
+            wall_work += l.wall_work;
         }
+        out.boundary_work += wall_work;
+        // Energy put into the laws (by the elements and by moving walls) and not stored in them.
+        out.contact_dissipated = -self.interaction_work + wall_work - (out.elastic - self.elastic_origin.unwrap_or(out.elastic));
         out
     }
 

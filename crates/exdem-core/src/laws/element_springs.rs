@@ -42,7 +42,6 @@ struct PairResult {
     moment_j: f64,
     normal_force: f64,
     elastic: f64,
-    dissipated: f64,
 }
 
 pub struct ElementSprings {
@@ -58,7 +57,6 @@ pub struct ElementSprings {
     incidence_offset: Vec<u32>,
     incidence: Vec<(u32, bool)>,
     elastic: f64,
-    dissipated: f64,
     wall_work: f64,
 }
 
@@ -94,7 +92,6 @@ impl ElementSprings {
             incidence_offset: Vec::new(),
             incidence: Vec::new(),
             elastic: 0.0,
-            dissipated: 0.0,
             wall_work: 0.0,
         }
     }
@@ -172,9 +169,8 @@ struct Contact {
 /// Normal and tangential forces of one contact; updates the tangential history in place.
 fn contact_forces(c: &Contact, k: &PairConstants, depth: f64, dt: f64, shear: &mut f64) -> PairResult {
     if c.overlap <= 0.0 {
-        let released = if *shear != 0.0 { 0.5 * *shear * *shear / k.ks } else { 0.0 };
         *shear = 0.0;
-        return PairResult { dissipated: released, ..Default::default() };
+        return PairResult::default();
     }
     let t = perp(c.normal);
     let vn = dot(c.dv, c.normal);
@@ -182,14 +178,10 @@ fn contact_forces(c: &Contact, k: &PairConstants, depth: f64, dt: f64, shear: &m
     let cn = 2.0 * k.zeta * (c.m_eff * k.kn).sqrt();
     let spring = k.kn * c.overlap;
     let fnormal = (spring - cn * vn).max(0.0);
-    // Dashpot loss: the part of the normal force that is not the spring, times the closing rate −vn.
-    let mut dissipated = (fnormal - spring) * (-vn) * dt;
     let mut ft = *shear + k.ks * vt * dt;
     let cap = k.mu * fnormal + k.cohesion * depth * 2.0 * c.r_eff;
     if ft.abs() > cap {
-        let capped = cap.copysign(ft);
-        dissipated += 0.5 * (ft * ft - capped * capped) / k.ks;
-        ft = capped;
+        ft = cap.copysign(ft);
     }
     *shear = ft;
     let elastic = 0.5 * k.kn * c.overlap * c.overlap + if k.ks > 0.0 { 0.5 * ft * ft / k.ks } else { 0.0 };
@@ -199,7 +191,6 @@ fn contact_forces(c: &Contact, k: &PairConstants, depth: f64, dt: f64, shear: &m
         moment_j: 0.0,
         normal_force: fnormal,
         elastic,
-        dissipated,
     }
 }
 
@@ -213,13 +204,13 @@ impl Interaction for ElementSprings {
         let e = &model.elements;
         let (table, nm, depth) = (&self.table, self.n_materials, model.depth);
         let pairs = &self.list.pairs;
-        let sums: Vec<(f64, f64)> = self
+        let sums: Vec<f64> = self
             .results
             .par_chunks_mut(CHUNK)
             .zip(self.shear.par_chunks_mut(CHUNK))
             .enumerate()
             .map(|(chunk, (results, shear))| {
-                let mut sum = (0.0, 0.0);
+                let mut sum = 0.0;
                 for (k, (res, ft)) in results.iter_mut().zip(shear.iter_mut()).enumerate() {
                     let [i, j] = pairs[chunk * CHUNK + k].map(|v| v as usize);
                     let d = sub(e.position[j], e.position[i]);
@@ -239,18 +230,13 @@ impl Interaction for ElementSprings {
                     let ft_now = *ft;
                     r.moment_i = ri * ft_now;
                     r.moment_j = rj * ft_now;
-                    sum.0 += r.elastic;
-                    sum.1 += r.dissipated;
+                    sum += r.elastic;
                     *res = r;
                 }
                 sum
             })
             .collect();
-        let mut elastic = 0.0;
-        for (el, dis) in sums {
-            elastic += el;
-            self.dissipated += dis;
-        }
+        let mut elastic: f64 = sums.iter().sum();
         let (results, offset, incidence) = (&self.results, &self.incidence_offset, &self.incidence);
         out.translation
             .par_iter_mut()
@@ -288,14 +274,13 @@ impl Interaction for ElementSprings {
             out.translation[i] = add(out.translation[i], r.force_on_i);
             out.rotation[i] += e.radius[i] * *ft;
             elastic += r.elastic;
-            self.dissipated += r.dissipated;
             self.wall_work += dot(r.force_on_i, wall.velocity) * dt;
         }
         self.elastic = elastic;
     }
 
     fn energy(&self) -> LawEnergy {
-        LawEnergy { elastic: self.elastic, dissipated: self.dissipated, wall_work: self.wall_work }
+        LawEnergy { elastic: self.elastic, wall_work: self.wall_work }
     }
 
     fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {
@@ -406,7 +391,6 @@ mod tests {
         l.add_forces(&m, 0.01, &mut f);
         let cap = 30f64.to_radians().tan() * 10.0;
         assert!((f.translation[0][1].abs() - cap).abs() < 1e-12);
-        assert!(l.energy().dissipated > 0.0);
     }
 
     #[test]

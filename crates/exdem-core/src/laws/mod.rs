@@ -36,8 +36,6 @@ impl Dofs {
 pub struct LawEnergy {
     /// Stored in springs now.
     pub elastic: f64,
-    /// Lost in dashpots, friction slip and springs released on separation, since the start.
-    pub dissipated: f64,
     /// Work done on the elements by moving walls, since the start.
     pub wall_work: f64,
 }
