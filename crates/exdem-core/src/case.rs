@@ -361,7 +361,13 @@ fn explain(path: String, message: &str, line: Option<usize>) -> Error {
         let (key, tail) = rest.split_once('`').unwrap_or((rest, ""));
         let expected: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
         let hint = closest(key, &expected).map(|s| format!("; did you mean `{s}`?")).unwrap_or_else(|| format!("; accepted keys: {}", expected.join(", ")));
-        let field = if path.is_empty() || path == "." { key.to_string() } else { path.trim_end_matches(&format!(".{key}")).to_string() + "." + key };
+        let field = if path.is_empty() || path == "." {
+            key.to_string()
+        } else if path == key || path.ends_with(&format!(".{key}")) {
+            path
+        } else {
+            format!("{path}.{key}")
+        };
         return Error::input(format!("{field}{at}"), key, format!("unknown key{hint}"));
     }
     if let Some(rest) = first.strip_prefix("missing field `") {
@@ -375,7 +381,15 @@ fn explain(path: String, message: &str, line: Option<usize>) -> Error {
         let hint = closest(word, &expected).map(|s| format!("did you mean `{s}`? ")).unwrap_or_default();
         return Error::input(format!("{path}{at}"), word, format!("{hint}allowed: {}", expected.join(", ")));
     }
-    Error::input(format!("{}{at}", if path.is_empty() { "case".to_string() } else { path }), "?", first)
+    let field = if path.is_empty() || path == "." { "case".to_string() } else { path };
+    for prefix in ["invalid type: ", "invalid value: ", "invalid length "] {
+        if let Some(rest) = first.strip_prefix(prefix) {
+            if let Some((found, expected)) = rest.rsplit_once(", expected ") {
+                return Error::input(format!("{field}{at}"), found, format!("expected {expected}"));
+            }
+        }
+    }
+    Error::input(format!("{field}{at}"), "invalid", first)
 }
 
 impl CaseFile {

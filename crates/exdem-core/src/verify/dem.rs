@@ -1,8 +1,8 @@
-//! The verification suite: each case measures one quantity against a closed form and says by how
-//! much it differs. `exdem verify` runs them; `cargo test` runs them too (tests at the bottom).
+//! Verification of plain DEM contact (element springs) and the integrator.
 
 use std::f64::consts::PI;
 
+use super::{relative, result, Case, CaseResult};
 use crate::boundary::{BoundaryCondition, Prescription};
 use crate::error::Result;
 use crate::geom::Wall;
@@ -12,29 +12,7 @@ use crate::material::Material;
 use crate::model::{dof, Model};
 use crate::simulation::{Damping, Simulation};
 
-/// The outcome of one verification case.
-#[derive(Clone, Debug)]
-pub struct CaseResult {
-    pub id: &'static str,
-    pub measures: String,
-    pub reference: f64,
-    pub source: String,
-    pub measured: f64,
-    /// |measured − reference| / |reference|, or the absolute error where `measures` says so.
-    pub error: f64,
-    pub tolerance: f64,
-    pub passed: bool,
-    /// Named data columns for the figure in docs/verification.md.
-    pub series: Vec<(String, Vec<f64>)>,
-}
-
-pub struct Case {
-    pub id: &'static str,
-    pub run: fn() -> Result<CaseResult>,
-}
-
-/// Every registered case, in a stable order.
-pub fn registry() -> Vec<Case> {
+pub fn cases() -> Vec<Case> {
     vec![
         Case { id: "dem.collision_energy", run: collision_energy },
         Case { id: "dem.restitution", run: restitution },
@@ -42,24 +20,6 @@ pub fn registry() -> Vec<Case> {
         Case { id: "dem.energy_drift", run: energy_drift },
         Case { id: "dem.critical_dt", run: critical_dt },
     ]
-}
-
-fn result(id: &'static str, measures: &str, source: &str, reference: f64, measured: f64, error: f64, tolerance: f64, series: Vec<(String, Vec<f64>)>) -> CaseResult {
-    CaseResult {
-        id,
-        measures: measures.into(),
-        reference,
-        source: source.into(),
-        measured,
-        error,
-        tolerance,
-        passed: error <= tolerance,
-        series,
-    }
-}
-
-fn relative(measured: f64, reference: f64) -> f64 {
-    (measured - reference).abs() / reference.abs()
 }
 
 fn material(friction_angle: f64, damping_ratio: f64) -> Material {
@@ -318,7 +278,7 @@ mod tests {
     }
 
     fn check(id: &str) {
-        let case = registry().into_iter().find(|c| c.id == id).unwrap();
+        let case = super::super::registry().into_iter().find(|c| c.id == id).unwrap();
         let r = (case.run)().unwrap();
         assert!(r.passed, "{id}: measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measured, r.reference, r.error, r.tolerance);
     }

@@ -1,0 +1,65 @@
+//! The verification suite: each case measures one quantity against a closed form and says by how
+//! much it differs. `exdem verify` runs them; `cargo test` runs them too (tests at the bottom).
+
+pub mod dem;
+
+use crate::error::Result;
+
+/// The outcome of one verification case.
+#[derive(Clone, Debug)]
+pub struct CaseResult {
+    pub id: &'static str,
+    pub measures: String,
+    pub reference: f64,
+    pub source: String,
+    pub measured: f64,
+    /// |measured − reference| / |reference|, or the absolute error where `measures` says so.
+    pub error: f64,
+    pub tolerance: f64,
+    pub passed: bool,
+    /// Named data columns for the figure in docs/verification.md.
+    pub series: Vec<(String, Vec<f64>)>,
+}
+
+pub struct Case {
+    pub id: &'static str,
+    pub run: fn() -> Result<CaseResult>,
+}
+
+/// Every registered case, in a stable order.
+pub fn registry() -> Vec<Case> {
+    let mut cases = Vec::new();
+    cases.extend(dem::cases());
+    cases
+}
+
+pub(crate) fn result(id: &'static str, measures: &str, source: &str, reference: f64, measured: f64, error: f64, tolerance: f64, series: Vec<(String, Vec<f64>)>) -> CaseResult {
+    CaseResult {
+        id,
+        measures: measures.into(),
+        reference,
+        source: source.into(),
+        measured,
+        error,
+        tolerance,
+        passed: error <= tolerance,
+        series,
+    }
+}
+
+pub(crate) fn relative(measured: f64, reference: f64) -> f64 {
+    (measured - reference).abs() / reference.abs()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn ids_are_unique_and_namespaced() {
+        let ids: Vec<&str> = super::registry().iter().map(|c| c.id).collect();
+        let mut sorted = ids.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), ids.len());
+        assert!(ids.iter().all(|id| id.contains('.')));
+    }
+}

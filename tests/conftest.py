@@ -1,0 +1,33 @@
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXDEM = Path(sys.executable).parent / "exdem"
+
+
+def run_cli(*args, timeout=300, **kw):
+    """Run the installed `exdem` command; returns the CompletedProcess (text mode)."""
+    return subprocess.run([str(EXDEM), *map(str, args)], capture_output=True, text=True, timeout=timeout, **kw)
+
+
+@pytest.fixture
+def cli():
+    return run_cli
+
+
+def small_case(**overrides):
+    """A small valid case as a dict: a hexagonal block resting on a floor wall."""
+    case = {
+        "title": "block on a floor",
+        "material": [{"name": "rock", "E": 1e7, "nu": 0.25, "rho": 2000, "friction_angle": 30, "damping_ratio": 0.2}],
+        "region": [{"name": "block", "material": "rock", "packing": "hexagonal", "rectangle": [0, 0, 0.5, 0.3], "radius": 0.025}],
+        "wall": [{"name": "floor", "from": [-1, 0], "to": [2, 0], "material": "rock"}],
+        "group": [{"name": "top", "region": "block", "box": [-1, 0.2, 2, 1]}],
+        "sensor": [{"name": "top", "group": "top"}],
+        "stage": [{"name": "settle", "steps": 400, "local_damping": 0.5}],
+    }
+    case.update(overrides)
+    return case

@@ -1,0 +1,93 @@
+"""Python API: build from a dict, step, read and write state as numpy arrays."""
+
+import numpy as np
+import pytest
+
+import exdem
+from conftest import small_case
+
+
+def test_dict_case_builds_and_arrays_have_the_right_shapes():
+    sim = exdem.Simulation(small_case())
+    n = sim.n
+    assert n > 50
+    assert sim.position.shape == (n, 2) and sim.velocity.shape == (n, 2)
+    assert sim.radius.shape == (n,) and np.all(sim.radius == 0.025)
+    # Cell areas fill the rectangle: total mass = rho * area * depth.
+    assert sim.area.sum() == pytest.approx(0.5 * 0.3, rel=1e-9)
+    assert sim.mass.sum() == pytest.approx(2000 * 0.5 * 0.3, rel=1e-9)
+    assert set(sim.groups) == {"block", "top"}
+
+
+def test_state_can_be_written_and_read_back():
+    sim = exdem.Simulation(small_case())
+    v = np.zeros((sim.n, 2))
+    v[:, 0] = 0.01
+    sim.velocity = v
+    np.testing.assert_array_equal(sim.velocity, v)
+    with pytest.raises(exdem.InputError, match=r"velocity shape"):
+        sim.velocity = np.zeros((3, 2))
+    bad = v.copy()
+    bad[4, 1] = np.nan
+    with pytest.raises(exdem.InputError, match=r"velocity\[4\]"):
+        sim.velocity = bad
+
+
+def test_free_fall_follows_gravity_before_any_contact():
+    case = small_case(wall=[], stage=[{"name": "fall", "steps": 10}])
+    sim = exdem.Simulation(case)
+    steps = 200
+    sim.step(steps)
+    t = sim.time
+    assert t == pytest.approx(steps * sim.dt)
+    # Leapfrog is exact for constant acceleration.
+    np.testing.assert_allclose(sim.displacement[:, 1], -0.5 * 9.81 * t * t, rtol=1e-9)
+    # Lattice neighbours touch exactly; round-off overlaps of ~1e-17 m may push them sideways.
+    assert np.abs(sim.displacement[:, 0]).max() < 1e-12
+
+
+def test_energy_books_balance_in_a_damped_settling_run():
+    sim = exdem.Simulation(small_case())
+    e0 = sim.energy()["balance"]
+    sim.run_stage("settle")
+    e = sim.energy()
+    assert e["contact_dissipated"] + e["damping_dissipated"] > 0
+    scale = abs(e["gravity_potential"]) + e["contact_dissipated"]
+    assert abs(e["balance"] - e0) < 1e-3 * scale
+
+
+def test_critical_step_and_dt_setter():
+    sim = exdem.Simulation(small_case())
+    c = sim.critical_step()
+    assert c["dt_critical"] > sim.dt > 0
+    assert c["omega_power"] > 0 and c["dt_cfl"] > 0
+    with pytest.raises(exdem.InputError, match="critical"):
+        sim.dt = 10 * c["dt_critical"]
+
+
+def test_instability_stops_with_step_time_and_element():
+    sim = exdem.Simulation(small_case(wall=[]))
+    v = np.zeros((sim.n, 2))
+    v[7] = [1e6, 0.0]
+    sim.velocity = v
+    with pytest.raises(exdem.UnstableError, match=r"step 1 .*element 7"):
+        sim.step(5)
+
+
+def test_runs_are_reproducible():
+    a, b = exdem.Simulation(small_case()), exdem.Simulation(small_case())
+    a.step(300)
+    b.step(300)
+    np.testing.assert_array_equal(a.position, b.position)
+
+
+def test_random_packing_is_reproducible_and_seed_dependent():
+    region = {"name": "soil", "material": "rock", "packing": "random", "rectangle": [0, 0, 0.6, 0.4],
+              "rmin": 0.01, "rmax": 0.02, "porosity": 0.25, "seed": 3}
+    s1 = exdem.Simulation(small_case(region=[region], group=[], sensor=[]))
+    s2 = exdem.Simulation(small_case(region=[region], group=[], sensor=[]))
+    s3 = exdem.Simulation(small_case(region=[dict(region, seed=4)], group=[], sensor=[]))
+    np.testing.assert_array_equal(s1.position, s2.position)
+    assert s1.n != s3.n or not np.array_equal(s1.position, s3.position)
+    porosity = 1 - np.sum(np.pi * s1.radius**2) / (0.6 * 0.4)
+    assert porosity == pytest.approx(0.25, rel=0.02)

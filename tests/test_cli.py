@@ -1,0 +1,43 @@
+"""The exdem command: --version, check, verify --json, run."""
+
+import json
+
+import exdem
+from conftest import ROOT
+
+CONTRACT = {"id", "measures", "reference", "source", "measured", "error", "tolerance", "passed"}
+
+
+def test_version(cli):
+    r = cli("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"exdem {exdem.__version__}"
+
+
+def test_check_prints_the_model_summary(cli):
+    r = cli("check", ROOT / "examples" / "granular_column" / "case.toml")
+    assert r.returncode == 0, r.stderr
+    for word in ("elements:", "dt:", "critical", "CFL", "steps:", "estimated run time"):
+        assert word in r.stdout, word
+
+
+def test_verify_json_is_one_object_per_case(cli):
+    r = cli("verify", "dem.critical_dt", "dem.collision_energy", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [row["id"] for row in rows] == ["dem.collision_energy", "dem.critical_dt"]
+    for row in rows:
+        assert set(row) == CONTRACT
+        assert row["passed"] is True and row["error"] <= row["tolerance"]
+
+
+def test_verify_unknown_id_is_an_error(cli):
+    r = cli("verify", "dem.nope")
+    assert r.returncode == 2 and "no such case" in r.stderr
+
+
+def test_verify_all_cases_pass(cli):
+    r = cli("verify", "--json", timeout=900)
+    rows = [json.loads(line) for line in r.stdout.splitlines()]
+    failed = [row for row in rows if not row["passed"]]
+    assert r.returncode == 0 and not failed, failed
+    assert {"dem.collision_energy", "dem.restitution", "dem.incline", "dem.energy_drift", "dem.critical_dt"} <= {row["id"] for row in rows}
