@@ -47,13 +47,29 @@ def check(case: str | Path | Mapping[str, Any]) -> dict:
     return _core.check_case(text, format=fmt)
 
 
+def _selected(case_id: str, ids: list[str]) -> bool:
+    return not ids or any(case_id == i or case_id.startswith(i + ".") for i in ids)
+
+
 def verify(ids: Iterable[str] = ()) -> list[dict]:
     """Run verification cases (all by default, or those whose id or id prefix is given).
 
     Each result has ``id, measures, reference, source, measured, error, tolerance, passed`` and
-    ``series`` (the data behind its figure).
+    ``series`` (the data behind its figure). Engine cases run first, then the Python-side ones
+    (:mod:`exdem.verification`).
     """
-    return _core.verify(list(ids))
+    from . import verification
+
+    ids = list(ids)
+    engine = list(_core.verify_ids())
+    python = verification.all_ids()
+    unknown = [i for i in ids if not any(_selected(c, [i]) for c in engine + python)]
+    if unknown:
+        raise _core.InputError(f"verify id = {unknown[0]}: no such case; known: {', '.join(engine + python)}")
+    chosen = [c for c in engine if _selected(c, ids)]
+    results = _core.verify(chosen) if chosen else []
+    results += [verification.run_case(c) for c in python if _selected(c, ids)]
+    return results
 
 
 class Simulation:

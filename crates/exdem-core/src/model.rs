@@ -101,6 +101,14 @@ pub enum LinkState {
     Broken = 2,
 }
 
+/// Why a link broke.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum FailureMode {
+    Tension = 1,
+    Shear = 2,
+}
+
 /// Links between neighbouring elements made at set-up, in CSR form: the neighbours of element i are
 /// `neighbour[offset[i]..offset[i+1]]`, and `link[k]` is the index of that pair in the pair arrays.
 #[derive(Clone, Debug, Default)]
@@ -110,6 +118,9 @@ pub struct Links {
     /// Reference centre distance |X_j − X_i| (m).
     pub length: Vec<f64>,
     pub state: Vec<LinkState>,
+    /// How and when each broken link failed (mode 0 while not broken).
+    pub failure_mode: Vec<u8>,
+    pub failure_time: Vec<f64>,
     pub offset: Vec<u32>,
     pub neighbour: Vec<u32>,
     pub link: Vec<u32>,
@@ -150,7 +161,8 @@ impl Links {
             }
         }
         let state = vec![LinkState::Intact; pairs.len()];
-        Links { pairs, length, state, offset, neighbour, link }
+        let (failure_mode, failure_time) = (vec![0; pairs.len()], vec![f64::NAN; pairs.len()]);
+        Links { pairs, length, state, failure_mode, failure_time, offset, neighbour, link }
     }
 
     pub fn len(&self) -> usize {
@@ -159,6 +171,21 @@ impl Links {
 
     pub fn is_empty(&self) -> bool {
         self.pairs.is_empty()
+    }
+
+    /// Mark a link broken; returns false if it already was.
+    pub fn break_link(&mut self, k: usize, mode: FailureMode, time: f64) -> bool {
+        if self.state[k] == LinkState::Broken {
+            return false;
+        }
+        self.state[k] = LinkState::Broken;
+        self.failure_mode[k] = mode as u8;
+        self.failure_time[k] = time;
+        true
+    }
+
+    pub fn broken_count(&self) -> usize {
+        self.state.iter().filter(|s| **s == LinkState::Broken).count()
     }
 
     pub fn neighbours(&self, i: usize) -> &[u32] {

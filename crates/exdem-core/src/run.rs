@@ -22,7 +22,10 @@ pub struct RunOptions {
 }
 
 const SENSOR_COLUMNS: [&str; 8] = ["time", "ux", "uz", "vx", "vz", "ax", "az", "rot"];
-const ENERGY_COLUMNS: [&str; 9] = ["time", "stage", "kinetic", "gravity_potential", "elastic", "contact_dissipated", "damping_dissipated", "boundary_work", "balance_error"];
+const ENERGY_COLUMNS: [&str; 11] = [
+    "time", "stage", "kinetic", "gravity_potential", "elastic", "contact_dissipated", "damping_dissipated", "boundary_work", "balance_error",
+    "broken_tension", "broken_shear",
+];
 
 fn io(path: &Path, e: std::io::Error) -> Error {
     Error::Io(format!("{}: {e}", path.display()))
@@ -35,6 +38,7 @@ pub fn write_frame(sim: &Simulation, path: &Path) -> Result<()> {
     let material: Vec<i32> = e.material.iter().map(|&m| m as i32).collect();
     let region: Vec<i32> = e.region.iter().map(|&m| m as i32).collect();
     let prescribed: Vec<i32> = e.prescribed.iter().map(|&m| m as i32).collect();
+    let fields = sim.element_fields();
     let mut lines = sim.lines();
     let links = &sim.model.links;
     if !lines.kind.contains(&0) {
@@ -56,7 +60,10 @@ pub fn write_frame(sim: &Simulation, path: &Path) -> Result<()> {
             ("material", Field::Int(&material)),
             ("region", Field::Int(&region)),
             ("prescribed", Field::Int(&prescribed)),
-        ],
+        ]
+        .into_iter()
+        .chain(fields.iter().map(|(name, v)| (name.as_str(), Field::Scalar(v))))
+        .collect(),
         lines: &lines.lines,
         line_data: vec![("kind", Field::Int(&lines.kind)), ("normal_force", Field::Scalar(&lines.normal_force)), ("link_state", Field::Int(&lines.state))],
     };
@@ -81,7 +88,10 @@ impl Histories {
         let sim = &p.sim;
         let en = sim.energy();
         self.energy
-            .row(&[sim.time, stage as f64, en.kinetic, en.gravity_potential, en.elastic, en.contact_dissipated, en.damping_dissipated, en.boundary_work, en.balance() - origin])
+            .row(&[
+                sim.time, stage as f64, en.kinetic, en.gravity_potential, en.elastic, en.contact_dissipated, en.damping_dissipated, en.boundary_work,
+                en.balance() - origin, sim.broken[0] as f64, sim.broken[1] as f64,
+            ])
             .map_err(|e| io(&out.join("energy.csv"), e))?;
         let e = &sim.model.elements;
         for (k, s) in p.sensors.iter().enumerate() {
@@ -161,6 +171,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             "message": message,
             "elements": p.sim.model.elements.len(),
             "links": p.sim.model.links.len(),
+            "broken_links": {"tension": p.sim.broken[0], "shear": p.sim.broken[1]},
             "walls": p.sim.model.walls.len(),
             "dt": p.sim.dt,
             "dt_critical": c.dt_critical,

@@ -4,8 +4,8 @@
 use crate::boundary::{BoundaryCondition, Prescription};
 use crate::error::{Error, Result};
 use crate::geom::{add, scale, Vec2};
-use crate::laws::{Dofs, Interaction, LineSet};
-use crate::model::{dof, Model};
+use crate::laws::{Dofs, Interaction, LineSet, LinkFailure};
+use crate::model::{dof, FailureMode, Model};
 
 /// Damping of the integrator (the laws carry their own dashpots).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -79,6 +79,9 @@ pub struct Simulation {
     /// Elastic energy at the first force evaluation.
     elastic_origin: Option<f64>,
     evaluated: bool,
+    failures: Vec<LinkFailure>,
+    /// Links broken so far, in tension and in shear.
+    pub broken: [u64; 2],
 }
 
 impl Simulation {
@@ -106,6 +109,8 @@ impl Simulation {
             interaction_work: 0.0,
             elastic_origin: None,
             evaluated: false,
+            failures: Vec::new(),
+            broken: [0, 0],
         };
         sim.apply_conditions()?;
         Ok(sim)
@@ -160,10 +165,44 @@ impl Simulation {
         for law in &mut self.laws {
             law.add_forces(&self.model, dt, &mut self.forces);
         }
+        self.apply_failures();
         if self.elastic_origin.is_none() {
             self.elastic_origin = Some(self.laws.iter().map(|l| l.energy().elastic).sum());
         }
         self.evaluated = true;
+    }
+
+    /// Fracture stage: laws report failed links, the model marks them broken, every law hears of
+    /// it. The forces just computed stand for this step; broken links carry none from the next.
+    fn apply_failures(&mut self) {
+        self.failures.clear();
+        for law in &mut self.laws {
+            law.failed_links(&self.model, &mut self.failures);
+        }
+        if self.failures.is_empty() {
+            return;
+        }
+        let mut changed = false;
+        for f in &self.failures {
+            if self.model.links.break_link(f.link, f.mode, self.time) {
+                self.broken[(f.mode == FailureMode::Shear) as usize] += 1;
+                changed = true;
+            }
+        }
+        if changed {
+            for law in &mut self.laws {
+                law.links_changed(&self.model);
+            }
+        }
+    }
+
+    /// Per-element fields of every law, for output.
+    pub fn element_fields(&self) -> Vec<(String, Vec<f64>)> {
+        let mut out = Vec::new();
+        for law in &self.laws {
+            law.element_fields(&mut out);
+        }
+        out
     }
 
     /// Half a velocity update over `h` ending at time `t`.

@@ -87,6 +87,12 @@ fn check_case<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<
     Ok(d)
 }
 
+/// Ids of the engine's verification cases, in order.
+#[pyfunction]
+fn verify_ids() -> Vec<&'static str> {
+    exdem_core::verify::registry().iter().map(|c| c.id).collect()
+}
+
 /// Run verification cases (all when `ids` is empty); each result is a dict.
 #[pyfunction]
 #[pyo3(signature = (ids = Vec::new()))]
@@ -341,6 +347,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_case, m)?)?;
     m.add_function(wrap_pyfunction!(check_case, m)?)?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;
+    m.add_function(wrap_pyfunction!(verify_ids, m)?)?;
     m.add_class::<Simulation>()?;
     Ok(())
 }

@@ -5,7 +5,7 @@
 pub mod element_springs;
 
 use crate::geom::Vec2;
-use crate::model::Model;
+use crate::model::{FailureMode, Model};
 
 /// A value per degree of freedom: forces and moments, or displacements and rotations.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -65,4 +65,18 @@ pub trait Interaction: Send {
     fn lines(&self, out: &mut LineSet);
     /// Called when walls are switched on or off.
     fn walls_changed(&mut self) {}
+    /// Links this law finds failed at the current state; the simulation marks them broken in
+    /// `model.links` and then calls [`Interaction::links_changed`] on every law.
+    fn failed_links(&mut self, _model: &Model, _out: &mut Vec<LinkFailure>) {}
+    /// Called after some links changed state (e.g. to rebuild a continuum operator).
+    fn links_changed(&mut self, _model: &Model) {}
+    /// Per-element fields this law computes (e.g. strain, stress), for output.
+    fn element_fields(&self, _out: &mut Vec<(String, Vec<f64>)>) {}
+}
+
+/// A link that failed, and how.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkFailure {
+    pub link: usize,
+    pub mode: FailureMode,
 }

@@ -1,0 +1,127 @@
+"""Run the verification suite, draw one figure per case into docs/figures/, and refresh the
+results table of docs/verification.md (between the `results:start` / `results:end` markers).
+
+    .venv/bin/python docs/make_figures.py [ID ...]
+"""
+
+import platform
+import re
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import exdem  # noqa: E402
+
+DOCS = Path(__file__).resolve().parent
+FIGURES = DOCS / "figures"
+PLOTS = {}
+
+
+def plot(case_id):
+    def register(f):
+        PLOTS[case_id] = f
+        return f
+
+    return register
+
+
+@plot("dem.collision_energy")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"] * 1e3, s["kinetic"] / s["kinetic"][0], lw=1.5)
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("kinetic energy / initial")
+    ax.set_title(f"Head-on elastic collision: final/initial − 1 = {r['error']:.1e}")
+
+
+@plot("dem.restitution")
+def _(r, ax):
+    s = r["series"]
+    z = np.linspace(0, 0.7, 200)
+    from math import pi
+
+    ax.plot(z, np.exp(-pi * z / np.sqrt(1 - z * z)), "k:", label="exp(−πζ/√(1−ζ²)) (force not cut)")
+    ax.plot(s["zeta"], s["closed_form"], "k-", label="closed form, force cut at 0")
+    ax.plot(s["zeta"], s["measured"], "o", label="exdem")
+    ax.set_xlabel("damping ratio ζ")
+    ax.set_ylabel("restitution coefficient e")
+    ax.set_title(f"Restitution: worst relative error {r['error']:.1e}")
+    ax.legend()
+
+
+@plot("dem.incline")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["angle"], s["slid"], "o")
+    ax.axvline(r["reference"], color="k", ls=":", label="arctan μ")
+    ax.axvline(r["measured"], color="r", label=f"measured {r['measured']:.2f}°")
+    ax.set_xlabel("incline angle (°)")
+    ax.set_ylabel("slid (1) / stuck (0)")
+    ax.set_title("Disc on an incline: bisection on the sliding angle")
+    ax.legend()
+
+
+@plot("dem.energy_drift")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["drift"] * 100)
+    ax.axhline(0.1, color="r", ls=":")
+    ax.axhline(-0.1, color="r", ls=":", label="±0.1 %")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("energy change (%)")
+    ax.set_title(f"80 bouncing discs, 1e5 undamped steps: max |ΔE|/E = {r['error']:.1e}")
+    ax.legend()
+
+
+@plot("dem.critical_dt")
+def _(r, ax):
+    n = np.arange(1, 21)
+    omega = r["reference"] / np.sin(20 * np.pi / 42)
+    ax.plot(n, omega * np.sin(n * np.pi / 42), "k.-", label="chain modes (closed form)")
+    ax.axhline(r["measured"], color="r", label=f"power iteration: {r['measured']:.2f} rad/s")
+    ax.set_xlabel("mode number")
+    ax.set_ylabel("ω (rad/s)")
+    ax.set_title(f"Critical step: ω_max error {r['error']:.1e}")
+    ax.legend()
+
+
+def table(results):
+    rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
+    for r in results:
+        rows.append(
+            f"| `{r['id']}` | {r['measures']} | {r['reference']:.6g} | {r['measured']:.6g} | {r['error']:.2e} | "
+            f"{r['tolerance']:.1e} | {'pass' if r['passed'] else '**FAIL**'} |"
+        )
+    rows.append("")
+    rows.append(f"Measured with exdem {exdem.__version__} on {platform.machine()} ({platform.system()}), Python {platform.python_version()}.")
+    return "\n".join(rows)
+
+
+def main(ids):
+    FIGURES.mkdir(exist_ok=True)
+    results = exdem.verify(ids)
+    for r in results:
+        draw = PLOTS.get(r["id"])
+        if draw is None:
+            print(f"no figure for {r['id']}", file=sys.stderr)
+            continue
+        fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
+        draw(r, ax)
+        fig.savefig(FIGURES / f"{r['id']}.png", dpi=110)
+        plt.close(fig)
+        print(f"{r['id']}: error {r['error']:.3e} (tolerance {r['tolerance']:.1e}) {'pass' if r['passed'] else 'FAIL'}")
+    if not ids:
+        doc = DOCS / "verification.md"
+        text = doc.read_text()
+        new = re.sub(r"(<!-- results:start -->\n).*?(<!-- results:end -->)", lambda m: m.group(1) + table(results) + "\n" + m.group(2), text, flags=re.S)
+        doc.write_text(new)
+    return 0 if all(r["passed"] for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
