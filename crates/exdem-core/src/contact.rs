@@ -85,24 +85,21 @@ impl VerletList {
         VerletList { skin, ..Default::default() }
     }
 
-    /// Rebuild when any element (or wall) moved more than half the skin since the last build;
-    /// returns whether it rebuilt.
-    pub fn update(&mut self, position: &[Vec2], radius: &[f64], walls: &[Wall]) -> bool {
+    /// Whether some element (or wall) moved more than half the skin since the last build.
+    pub fn is_stale(&self, position: &[Vec2], walls: &[Wall]) -> bool {
         let half2 = 0.25 * self.skin * self.skin;
-        let moved = |a: &[Vec2], b: &[Vec2]| {
-            a.iter().zip(b).any(|(p, q)| {
-                let d = sub(*p, *q);
-                dot(d, d) > half2
-            })
+        let moved = |p: &Vec2, q: &Vec2| {
+            let d = sub(*p, *q);
+            dot(d, d) > half2
         };
-        let walls_now: Vec<Vec2> = walls.iter().map(|w| w.a).collect();
-        let stale = self.anchor.len() != position.len()
+        self.anchor.len() != position.len()
             || self.wall_anchor.len() != walls.len()
-            || moved(position, &self.anchor)
-            || moved(&walls_now, &self.wall_anchor);
-        if !stale {
-            return false;
-        }
+            || position.iter().zip(&self.anchor).any(|(p, q)| moved(p, q))
+            || walls.iter().zip(&self.wall_anchor).any(|(w, q)| moved(&w.a, q))
+    }
+
+    /// Rebuild the candidate pairs from the current positions.
+    pub fn rebuild(&mut self, position: &[Vec2], radius: &[f64], walls: &[Wall]) {
         let skin = self.skin;
         self.pairs = pairs_within(position, radius, |_, _| skin);
         self.wall_pairs.clear();
@@ -117,9 +114,17 @@ impl VerletList {
             }
         }
         self.anchor = position.to_vec();
-        self.wall_anchor = walls_now;
+        self.wall_anchor = walls.iter().map(|w| w.a).collect();
         self.builds += 1;
-        true
+    }
+
+    /// Rebuild if stale; returns whether it rebuilt.
+    pub fn update(&mut self, position: &[Vec2], radius: &[f64], walls: &[Wall]) -> bool {
+        let stale = self.is_stale(position, walls);
+        if stale {
+            self.rebuild(position, radius, walls);
+        }
+        stale
     }
 
     /// Forget the anchors so that the next update rebuilds (e.g. after walls were switched on or off).

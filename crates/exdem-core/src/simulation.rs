@@ -288,13 +288,14 @@ impl Simulation {
             if !finite {
                 return Err(Error::Unstable { step: self.step, time: self.time, element: i, what: "position or velocity is not finite".into() });
             }
-            let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * self.dt;
-            if travel > e.radius[i] {
+            let (dt, r) = (self.dt, e.radius[i]);
+            if (v[0] * v[0] + v[1] * v[1]) * dt * dt > r * r {
+                let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * dt;
                 return Err(Error::Unstable {
                     step: self.step,
                     time: self.time,
                     element: i,
-                    what: format!("moved {travel:.3e} m in one step, more than its radius {:.3e} m", e.radius[i]),
+                    what: format!("moved {travel:.3e} m in one step, more than its radius {r:.3e} m"),
                 });
             }
         }

@@ -51,6 +51,8 @@ pub struct ElementSprings {
     list: VerletList,
     shear: Vec<f64>,
     wall_shear: Vec<f64>,
+    /// Dashpot coefficient of each disc pair.
+    dashpot: Vec<f64>,
     results: Vec<PairResult>,
     /// CSR: contacts of element e are `incidence[incidence_offset[e]..incidence_offset[e+1]]` as
     /// (pair index, whether e is the pair's first element).
@@ -88,6 +90,7 @@ impl ElementSprings {
             table,
             shear: Vec::new(),
             wall_shear: Vec::new(),
+            dashpot: Vec::new(),
             results: Vec::new(),
             incidence_offset: Vec::new(),
             incidence: Vec::new(),
@@ -146,13 +149,26 @@ impl ElementSprings {
 
     fn refresh_list(&mut self, model: &Model) {
         let e = &model.elements;
-        let (old_pairs, old_walls) = (self.list.pairs.clone(), self.list.wall_pairs.clone());
-        if self.list.update(&e.position, &e.radius, &model.walls) {
-            self.shear = Self::remap(&old_pairs, &self.shear, &self.list.pairs);
-            self.wall_shear = Self::remap(&old_walls, &self.wall_shear, &self.list.wall_pairs);
-            self.results = vec![PairResult::default(); self.list.pairs.len()];
-            self.rebuild_incidence(e.len());
+        if !self.list.is_stale(&e.position, &model.walls) {
+            return;
         }
+        let (old_pairs, old_walls) = (std::mem::take(&mut self.list.pairs), std::mem::take(&mut self.list.wall_pairs));
+        self.list.rebuild(&e.position, &e.radius, &model.walls);
+        self.shear = Self::remap(&old_pairs, &self.shear, &self.list.pairs);
+        self.wall_shear = Self::remap(&old_walls, &self.wall_shear, &self.list.wall_pairs);
+        self.results = vec![PairResult::default(); self.list.pairs.len()];
+        // Dashpot coefficients c_n = 2ζ√(m_eff k_n) depend only on the pair: compute them once per build.
+        self.dashpot = self
+            .list
+            .pairs
+            .iter()
+            .map(|&[i, j]| {
+                let (i, j) = (i as usize, j as usize);
+                let k = self.constants(e.material[i] as usize, e.material[j] as usize);
+                2.0 * k.zeta * (k.kn * e.mass[i] * e.mass[j] / (e.mass[i] + e.mass[j])).sqrt()
+            })
+            .collect();
+        self.rebuild_incidence(e.len());
     }
 }
 
@@ -163,7 +179,8 @@ struct Contact {
     dv: Vec2,
     spin: f64,
     r_eff: f64,
-    m_eff: f64,
+    /// Dashpot coefficient c_n.
+    dashpot: f64,
 }
 
 /// Normal and tangential forces of one contact; updates the tangential history in place.
@@ -175,7 +192,7 @@ fn contact_forces(c: &Contact, k: &PairConstants, depth: f64, dt: f64, shear: &m
     let t = perp(c.normal);
     let vn = dot(c.dv, c.normal);
     let vt = dot(c.dv, t) - c.spin;
-    let cn = 2.0 * k.zeta * (c.m_eff * k.kn).sqrt();
+    let cn = c.dashpot;
     let spring = k.kn * c.overlap;
     let fnormal = (spring - cn * vn).max(0.0);
     let mut ft = *shear + k.ks * vt * dt;
@@ -203,7 +220,7 @@ impl Interaction for ElementSprings {
         self.refresh_list(model);
         let e = &model.elements;
         let (table, nm, depth) = (&self.table, self.n_materials, model.depth);
-        let pairs = &self.list.pairs;
+        let (pairs, dashpot) = (&self.list.pairs, &self.dashpot);
         let sums: Vec<f64> = self
             .results
             .par_chunks_mut(CHUNK)
@@ -223,7 +240,7 @@ impl Interaction for ElementSprings {
                         dv: sub(e.velocity[j], e.velocity[i]),
                         spin: ri * e.angular_velocity[i] + rj * e.angular_velocity[j],
                         r_eff: ri * rj / (ri + rj),
-                        m_eff: e.mass[i] * e.mass[j] / (e.mass[i] + e.mass[j]),
+                        dashpot: dashpot[chunk * CHUNK + k],
                     };
                     let kc = &table[e.material[i] as usize * nm + e.material[j] as usize];
                     let mut r = contact_forces(&c, kc, depth, dt, ft);
@@ -261,15 +278,15 @@ impl Interaction for ElementSprings {
             let d = sub(wall.closest_point(p), p);
             let dist = norm(d);
             let normal = if dist > 0.0 { scale(d, 1.0 / dist) } else { perp(sub(wall.a, wall.b)) };
+            let kc = &table[e.material[i] as usize * nm + wall.material];
             let c = Contact {
                 normal: if dist > 0.0 { normal } else { scale(normal, 1.0 / norm(normal)) },
                 overlap: if wall.active { e.radius[i] - dist } else { 0.0 },
                 dv: sub(wall.velocity, e.velocity[i]),
                 spin: e.radius[i] * e.angular_velocity[i],
                 r_eff: e.radius[i],
-                m_eff: e.mass[i],
+                dashpot: 2.0 * kc.zeta * (e.mass[i] * kc.kn).sqrt(),
             };
-            let kc = &table[e.material[i] as usize * nm + wall.material];
             let r = contact_forces(&c, kc, depth, dt, ft);
             out.translation[i] = add(out.translation[i], r.force_on_i);
             out.rotation[i] += e.radius[i] * *ft;
@@ -406,5 +423,29 @@ mod tests {
         // Normal stiffness: moving disc 1 by +h along n changes its force by −k_n h.
         assert!((y.translation[1][0] - 1000.0 * 1e-7).abs() < 1e-15);
         assert!((y.translation[0][0] + 1000.0 * 1e-7).abs() < 1e-15);
+    }
+
+    #[test]
+    fn forces_are_bit_identical_for_any_thread_count() {
+        use crate::simulation::Simulation;
+        // 60 × 40 discs pressed together, moving: more pairs than one parallel chunk.
+        let run = |threads: usize| {
+            let mut m = Model::new(vec![test_material()]);
+            for k in 0..2400 {
+                let (row, col) = (k / 60, k % 60);
+                m.elements.push([1.99 * col as f64 + (row % 2) as f64, 1.72 * row as f64], 1.0, 3.0, 0, 0, 1000.0, 1.0);
+            }
+            for (k, v) in m.elements.velocity.iter_mut().enumerate() {
+                *v = [((k * 37) % 11) as f64 * 0.01, ((k * 17) % 7) as f64 * -0.01];
+            }
+            let l = law(&m);
+            let mut sim = Simulation::new(m, vec![Box::new(l)], vec![], [0.0, -9.81], 1e-3).unwrap();
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| sim.run(50)).unwrap();
+            (sim.model.elements.position.clone(), sim.model.elements.angular_velocity.clone())
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(3));
     }
 }
