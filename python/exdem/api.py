@@ -218,6 +218,11 @@ class Simulation:
     def moment(self) -> np.ndarray:
         return self._sim.moment
 
+    def contacts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Element pairs in contact now, (n, 2), and their normal forces (N per metre of depth)."""
+        pairs, kind, force = self._sim.lines()
+        return pairs[kind == 1], force[kind == 1]
+
     @property
     def links(self) -> np.ndarray:
         """Linked pairs (i, j) made at set-up, (n_links, 2)."""

@@ -290,6 +290,14 @@ impl Simulation {
         let flat: Vec<u32> = l.pairs.iter().flat_map(|p| [p[0], p[1]]).collect();
         Ok(PyArray1::from_vec(py, flat).reshape([l.len(), 2])?.into_any())
     }
+    /// Active contacts and links as drawn in the output: pairs (n, 2), kind (0 link, 1 contact),
+    /// normal force (N per model depth, compression positive).
+    fn lines<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<i32>>, Bound<'py, PyArray1<f64>>)> {
+        let set = self.p.sim.lines();
+        let flat: Vec<u32> = set.lines.iter().flat_map(|p| [p[0], p[1]]).collect();
+        let pairs = PyArray1::from_vec(py, flat).reshape([set.lines.len(), 2])?.into_any();
+        Ok((pairs, PyArray1::from_vec(py, set.kind), PyArray1::from_vec(py, set.normal_force)))
+    }
     /// Element indices of each named group.
     #[getter]
     fn groups<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
