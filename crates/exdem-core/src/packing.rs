@@ -9,22 +9,33 @@ use std::f64::consts::PI;
 /// Requests beyond this would exhaust memory long before they finish.
 const MAX_DISCS: usize = 10_000_000;
 
-/// Lowest porosity `random` accepts; below it the relaxation cannot remove the overlaps
-/// (random close packing of discs with rmax/rmin around 2 lies near porosity 0.16).
-const DENSEST_POROSITY: f64 = 0.16;
+/// Lowest porosity `random` attempts. Measured with 20,000 discs in a square, the relaxation
+/// reaches 0.16 for rmax/rmin = 2, 0.155 for rmax/rmin = 5 and 0.14 for (nearly) equal
+/// discs, which start to crystallise; nothing tried got below 0.13.
+const DENSEST_POROSITY: f64 = 0.12;
 
 /// Radii start at this fraction of their size so that the random start is loose.
 const INITIAL_SCALE: f64 = 0.6;
 
 /// Iterations over which the radii grow from `INITIAL_SCALE` to full size.
-const GROWTH_ITERATIONS: usize = 1000;
+const GROWTH_ITERATIONS: usize = 150;
 
-/// Total iteration budget (growth plus relaxation at full size).
-const MAX_ITERATIONS: usize = 6000;
+/// Total iteration budget (growth plus relaxation at full size). Feasible packings of
+/// rmax/rmin = 2 settle within about 1000 even at porosity 0.16.
+const MAX_ITERATIONS: usize = 3000;
 
 /// A push moves a pair slightly past contact, which keeps Gauss–Seidel sweeps from
 /// creeping towards contact in ever smaller steps.
 const OVER_RELAXATION: f64 = 1.1;
+
+/// Heavy-ball factor: each iteration a disc first carries on by this fraction of its last
+/// displacement. Plain push-apart only moves crowding one disc per sweep, so a density
+/// excess spreads like diffusion (sweeps ~ width^2); with momentum it travels like a wave.
+const MOMENTUM: f64 = 0.99;
+
+/// Cap on the displacement carried over, as a fraction of the disc's radius. Without it an
+/// over-full domain feeds the push-apart back into ever larger jumps.
+const MAX_STEP: f64 = 0.2;
 
 /// Random tries to find a centre at distance >= r from the boundary before giving up.
 const PLACEMENT_TRIES: usize = 10_000;
@@ -43,6 +54,7 @@ pub struct Polygon {
 }
 
 impl Polygon {
+    /// Axis-aligned rectangle with opposite corners (x0, z0) and (x1, z1), in either order.
     pub fn rectangle(x0: f64, z0: f64, x1: f64, z1: f64) -> Polygon {
         Polygon {
             vertices: vec![[x0, z0], [x1, z0], [x1, z1], [x0, z1]],
@@ -58,7 +70,10 @@ impl Polygon {
                 "polygon.vertices: {n} given; a polygon needs at least 3"
             ));
         }
-        if let Some(i) = v.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        if let Some(i) = v
+            .iter()
+            .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
             return Err(format!(
                 "polygon.vertices[{i}] = {:?}: coordinates must be finite",
                 v[i]
@@ -68,14 +83,6 @@ impl Polygon {
             return Err(format!(
                 "polygon.vertices[{i}] = {:?}: equals the next vertex; edges must have non-zero length",
                 v[i]
-            ));
-        }
-        let (lo, hi) = self.bounding_box();
-        let extent2 = (hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2);
-        let area = self.area();
-        if area <= 1e-12 * extent2 {
-            return Err(format!(
-                "polygon area = {area:e}: must be non-zero (the vertices are collinear)"
             ));
         }
         for i in 0..n {
@@ -96,6 +103,14 @@ impl Polygon {
                     ));
                 }
             }
+        }
+        let (lo, hi) = self.bounding_box();
+        let extent2 = (hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2);
+        let area = self.area();
+        if area <= 1e-12 * extent2 {
+            return Err(format!(
+                "polygon area = {area:e}: must be non-zero (the vertices are collinear)"
+            ));
         }
         Ok(())
     }
@@ -154,7 +169,7 @@ impl Polygon {
             let t = (((p[0] - a[0]) * e[0] + (p[1] - a[1]) * e[1]) / (e[0] * e[0] + e[1] * e[1]))
                 .clamp(0.0, 1.0);
             let q = [a[0] + t * e[0], a[1] + t * e[1]];
-            let d = (p[0] - q[0]).hypot(p[1] - q[1]);
+            let d = norm(p[0] - q[0], p[1] - q[1]);
             if d < best.1 {
                 best = (q, d, i);
             }
@@ -166,7 +181,7 @@ impl Polygon {
     fn inward_normal(&self, i: usize) -> [f64; 2] {
         let (a, b) = self.edge(i);
         let (ex, ez) = (b[0] - a[0], b[1] - a[1]);
-        let s = self.signed_area().signum() / ex.hypot(ez);
+        let s = self.signed_area().signum() / norm(ex, ez);
         [-ez * s, ex * s]
     }
 
@@ -187,6 +202,12 @@ fn shoelace(v: &[[f64; 2]]) -> f64 {
     0.5 * sum
 }
 
+/// Plain sqrt rather than `hypot`: sqrt is correctly rounded everywhere, which keeps seeded
+/// packings identical across platforms.
+fn norm(x: f64, z: f64) -> f64 {
+    (x * x + z * z).sqrt()
+}
+
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
@@ -200,7 +221,10 @@ fn folds_back(s: [f64; 2], p: [f64; 2], q: [f64; 2]) -> bool {
 fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
     let opposite = |u: f64, v: f64| (u > 0.0 && v < 0.0) || (u < 0.0 && v > 0.0);
     let in_box = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
-        r[0] >= p[0].min(q[0]) && r[0] <= p[0].max(q[0]) && r[1] >= p[1].min(q[1]) && r[1] <= p[1].max(q[1])
+        r[0] >= p[0].min(q[0])
+            && r[0] <= p[0].max(q[0])
+            && r[1] >= p[1].min(q[1])
+            && r[1] <= p[1].max(q[1])
     };
     let (d1, d2) = (cross(c, d, a), cross(c, d, b));
     let (d3, d4) = (cross(a, b, c), cross(a, b, d));
@@ -294,16 +318,19 @@ pub struct RandomSpec {
 /// Random polydisperse packing filling the polygon at the target porosity
 /// (porosity = 1 - sum(pi r^2)/area).
 ///
-/// Radii are drawn until their area reaches the target, centres are dropped at random with
-/// the discs shrunk to `INITIAL_SCALE`, and the discs then grow to full size while
-/// Gauss–Seidel sweeps push overlapping pairs apart and push discs back inside the polygon;
-/// at full size the sweeps go on until no overlap exceeds `overlap_tolerance`.
-/// Deterministic: the same spec gives the same discs bit for bit.
+/// Radii are drawn until their area reaches the target; centres are dropped at random at
+/// least r from the boundary; then the discs, shrunk to `INITIAL_SCALE`, grow to full size
+/// over `GROWTH_ITERATIONS` while Gauss–Seidel sweeps push overlapping pairs apart (pairs from
+/// a cell list) and push discs back inside the polygon, each disc also carrying on part of
+/// its previous displacement (`MOMENTUM`); at full size the sweeps go on until no overlap
+/// exceeds `overlap_tolerance`. Each iteration is O(N).
+/// Deterministic: the same spec gives the same discs bit for bit. The discs come in the order
+/// their radii were drawn.
 pub fn random(domain: &Polygon, spec: &RandomSpec) -> Result<Vec<Disc>, String> {
     check_spec(domain, spec)?;
     let mut rng = Pcg64::seed_from_u64(spec.seed);
     let radii = draw_radii((1.0 - spec.porosity) * domain.area(), spec, &mut rng)?;
-    let mut discs = place(domain, &radii, &mut rng)?;
+    let mut discs = place(domain, &radii, spec.rmax, &mut rng)?;
     relax(domain, &mut discs, spec)?;
     Ok(discs)
 }
@@ -317,7 +344,9 @@ fn check_spec(domain: &Polygon, spec: &RandomSpec) -> Result<(), String> {
         ..
     } = *spec;
     if !(rmin.is_finite() && rmin > 0.0) {
-        return Err(format!("packing.rmin = {rmin}: must be a positive finite radius"));
+        return Err(format!(
+            "packing.rmin = {rmin}: must be a positive finite radius"
+        ));
     }
     if !(rmax.is_finite() && rmax >= rmin) {
         return Err(format!(
@@ -331,7 +360,7 @@ fn check_spec(domain: &Polygon, spec: &RandomSpec) -> Result<(), String> {
     }
     if porosity < DENSEST_POROSITY {
         return Err(format!(
-            "packing.porosity = {porosity}: below the densest random packing this algorithm reaches (about {DENSEST_POROSITY}); use a larger porosity or a lattice"
+            "packing.porosity = {porosity}: below {DENSEST_POROSITY}, denser than any random packing this algorithm reaches (about 0.16 for rmax/rmin = 2, 0.14 for equal discs); use a larger porosity or a lattice"
         ));
     }
     if !(overlap_tolerance.is_finite() && overlap_tolerance > 0.0) {
@@ -368,7 +397,9 @@ fn draw_radii(target: f64, spec: &RandomSpec, rng: &mut Pcg64) -> Result<Vec<f64
         let u: f64 = rng.random();
         let r = match spec.distribution {
             RadiusDistribution::Uniform => rmin + (rmax - rmin) * u,
-            RadiusDistribution::UniformArea => (rmin * rmin + (rmax * rmax - rmin * rmin) * u).sqrt(),
+            RadiusDistribution::UniformArea => {
+                (rmin * rmin + (rmax * rmax - rmin * rmin) * u).sqrt()
+            }
         };
         if solid + PI * r * r < target {
             radii.push(r);
@@ -376,11 +407,16 @@ fn draw_radii(target: f64, spec: &RandomSpec, rng: &mut Pcg64) -> Result<Vec<f64
             continue;
         }
         let rest = target - solid;
+        // fit <= r <= rmax, since r's disc would overshoot the rest.
         let fit = (rest / PI).sqrt();
+        let grown = radii
+            .last()
+            .map_or(f64::INFINITY, |&l| (l * l + rest / PI).sqrt());
         if fit >= rmin {
-            radii.push(fit.min(rmax));
-        } else if let Some(last) = radii.last_mut().filter(|l| (**l * **l + rest / PI).sqrt() <= rmax) {
-            *last = (*last * *last + rest / PI).sqrt();
+            radii.push(fit);
+        } else if grown <= rmax {
+            let last = radii.len() - 1;
+            radii[last] = grown;
         } else if rest > 0.5 * PI * rmin * rmin {
             radii.push(rmin);
         }
@@ -394,7 +430,7 @@ fn draw_radii(target: f64, spec: &RandomSpec, rng: &mut Pcg64) -> Result<Vec<f64
     Ok(radii)
 }
 
-fn place(domain: &Polygon, radii: &[f64], rng: &mut Pcg64) -> Result<Vec<Disc>, String> {
+fn place(domain: &Polygon, radii: &[f64], rmax: f64, rng: &mut Pcg64) -> Result<Vec<Disc>, String> {
     let (lo, hi) = domain.bounding_box();
     radii
         .iter()
@@ -407,10 +443,21 @@ fn place(domain: &Polygon, radii: &[f64], rng: &mut Pcg64) -> Result<Vec<Disc>, 
                 }
             }
             Err(format!(
-                "packing.rmax: no centre at distance >= {r} from the polygon's boundary found in {PLACEMENT_TRIES} random tries; the polygon is too small or too narrow for discs this large"
+                "packing.rmax = {rmax}: no centre at distance >= {r} from the polygon's boundary found in {PLACEMENT_TRIES} random tries; the polygon is too small or too narrow for discs this large"
             ))
         })
         .collect()
+}
+
+/// A disc during relaxation, with its index in the caller's order.
+#[derive(Clone, Copy)]
+struct Body {
+    disc: Disc,
+    /// Position at the start of the current iteration.
+    start: [f64; 2],
+    /// Displacement over the previous iteration, carried on by the momentum step.
+    step: [f64; 2],
+    id: usize,
 }
 
 fn relax(domain: &Polygon, discs: &mut [Disc], spec: &RandomSpec) -> Result<(), String> {
@@ -419,60 +466,71 @@ fn relax(domain: &Polygon, discs: &mut [Disc], spec: &RandomSpec) -> Result<(), 
     let mut grid = Grid::new(lo, hi, 2.0 * rmax, discs.len());
     let deep = grid.deep_cells(domain, rmax);
     let tol = spec.overlap_tolerance;
-    let envf = |k: &str, d: f64| std::env::var(k).ok().map(|v| v.parse::<f64>().unwrap()).unwrap_or(d);
-    let beta = envf("BETA", 0.0);
-    let alt = envf("ALT", 0.0) > 0.0;
-    let grow = envf("GROW", GROWTH_ITERATIONS as f64) as usize;
-    let maxit = envf("MAXIT", MAX_ITERATIONS as f64) as usize;
-    let mut prev: Vec<[f64; 2]> = discs.iter().map(|d| [d.x, d.z]).collect();
-    for it in 0..maxit {
-        let s = if it < grow {
-            INITIAL_SCALE + (1.0 - INITIAL_SCALE) * it as f64 / grow as f64
+    let mut bodies: Vec<Body> = discs
+        .iter()
+        .enumerate()
+        .map(|(id, &disc)| Body {
+            disc,
+            start: [disc.x, disc.z],
+            step: [0.0, 0.0],
+            id,
+        })
+        .collect();
+    let mut spare = Vec::with_capacity(bodies.len());
+    let mut settled = false;
+    for it in 0..MAX_ITERATIONS {
+        let s = if it < GROWTH_ITERATIONS {
+            INITIAL_SCALE + (1.0 - INITIAL_SCALE) * it as f64 / GROWTH_ITERATIONS as f64
         } else {
             1.0
         };
-        if beta > 0.0 {
-            for (d, p) in discs.iter_mut().zip(prev.iter_mut()) {
-                let v = [d.x - p[0], d.z - p[1]];
-                *p = [d.x, d.z];
-                d.x += beta * v[0];
-                d.z += beta * v[1];
-            }
+        for b in bodies.iter_mut() {
+            b.start = [b.disc.x, b.disc.z];
+            b.disc.x += MOMENTUM * b.step[0];
+            b.disc.z += MOMENTUM * b.step[1];
         }
-        grid.fill(discs);
+        grid.sort(&mut bodies, &mut spare, |b| [b.disc.x, b.disc.z]);
         let mut worst = 0.0f64;
-        grid.for_each_pair_ordered(alt && it % 2 == 1, |i, j| worst = worst.max(separate(discs, i, j, s)));
-        for d in discs.iter_mut() {
-            if !deep[grid.cell_index([d.x, d.z])] {
-                worst = worst.max(push_inside(domain, d, s * d.r));
+        grid.for_each_pair(|i, j| worst = worst.max(separate(&mut bodies, i, j, s)));
+        for b in bodies.iter_mut() {
+            if !deep[grid.cell_index([b.disc.x, b.disc.z])] {
+                let rho = s * b.disc.r;
+                worst = worst.max(push_inside(domain, &mut b.disc, rho));
             }
         }
-        if std::env::var("DIAG").is_ok() && it % 250 == 0 {
-            grid.fill(discs);
-            let mut hist = [0usize; 6];
-            let mut wallw = 0.0f64;
-            for d in discs.iter() { wallw = wallw.max(wall_overlap(domain, &Disc{r: s*d.r, ..*d})); }
-            let mut pw = (0.0f64, 0.0, 0.0);
-            grid.for_each_pair(|i, j| { let a = Disc{r: s*discs[i].r, ..discs[i]}; let b = Disc{r: s*discs[j].r, ..discs[j]}; let o = pair_overlap(&a,&b); if o > pw.0 { pw = (o, a.x, a.z); } for k in 0..6 { if o > 10f64.powi(-(k as i32)) { hist[k] += 1; } } });
-            eprintln!("it {it} s {s:.3} worst {worst:.3e} wall {wallw:.2e} pair {:.2e} at {:.1},{:.1} hist {hist:?}", pw.0, pw.1, pw.2);
+        for b in bodies.iter_mut() {
+            let step = [b.disc.x - b.start[0], b.disc.z - b.start[1]];
+            let len = norm(step[0], step[1]);
+            let cap = MAX_STEP * b.disc.r;
+            let shrink = if len > cap { cap / len } else { 1.0 };
+            b.step = [step[0] * shrink, step[1] * shrink];
         }
         // The sweep measured overlaps before its own pushes, so confirm on the result.
-        if s == 1.0 && worst <= tol && exact_overlap(domain, discs, &mut grid) <= tol {
-            eprintln!("DBG iterations {it}");
-            return Ok(());
+        if s == 1.0 && worst <= tol && exact_overlap(domain, &bodies, &mut grid) <= tol {
+            settled = true;
+            break;
         }
     }
-    let reached = exact_overlap(domain, discs, &mut grid);
-    Err(format!(
-        "packing.porosity = {}: after {MAX_ITERATIONS} relaxation iterations the largest overlap is still {reached:.3e} of the smaller radius (packing.overlap_tolerance = {tol}); raise the porosity",
-        spec.porosity
-    ))
+    if !settled {
+        // The in-sweep measure can stay above the tolerance while the positions are fine.
+        let reached = exact_overlap(domain, &bodies, &mut grid);
+        if reached > tol {
+            return Err(format!(
+                "packing.porosity = {}: after {MAX_ITERATIONS} relaxation iterations the largest overlap is still {reached:.3e} of the smaller radius (packing.overlap_tolerance = {tol}); raise the porosity",
+                spec.porosity
+            ));
+        }
+    }
+    for b in &bodies {
+        discs[b.id] = b.disc;
+    }
+    Ok(())
 }
 
 /// Pushes an overlapping pair apart (radii scaled by `s`), the larger disc moving less;
 /// returns the overlap before the push as a fraction of the smaller scaled radius.
-fn separate(discs: &mut [Disc], i: usize, j: usize, s: f64) -> f64 {
-    let (a, b) = (discs[i], discs[j]);
+fn separate(bodies: &mut [Body], i: usize, j: usize, s: f64) -> f64 {
+    let (a, b) = (bodies[i].disc, bodies[j].disc);
     let (dx, dz) = (b.x - a.x, b.z - a.z);
     let reach = s * (a.r + b.r);
     let d2 = dx * dx + dz * dz;
@@ -482,13 +540,17 @@ fn separate(discs: &mut [Disc], i: usize, j: usize, s: f64) -> f64 {
     let d = d2.sqrt();
     let overlap = reach - d;
     // Coincident centres have no direction of their own; any fixed one keeps runs repeatable.
-    let (ux, uz) = if d > 0.0 { (dx / d, dz / d) } else { (1.0, 0.0) };
+    let (ux, uz) = if d > 0.0 {
+        (dx / d, dz / d)
+    } else {
+        (1.0, 0.0)
+    };
     let share_a = b.r * b.r / (a.r * a.r + b.r * b.r);
-    let push = std::env::var("OMEGA").ok().map(|v| v.parse::<f64>().unwrap()).unwrap_or(OVER_RELAXATION) * overlap;
-    discs[i].x -= ux * push * share_a;
-    discs[i].z -= uz * push * share_a;
-    discs[j].x += ux * push * (1.0 - share_a);
-    discs[j].z += uz * push * (1.0 - share_a);
+    let push = OVER_RELAXATION * overlap;
+    bodies[i].disc.x -= ux * push * share_a;
+    bodies[i].disc.z -= uz * push * share_a;
+    bodies[j].disc.x += ux * push * (1.0 - share_a);
+    bodies[j].disc.z += uz * push * (1.0 - share_a);
     overlap / (s * a.r.min(b.r))
 }
 
@@ -522,22 +584,26 @@ fn push_inside(domain: &Polygon, d: &mut Disc, rho: f64) -> f64 {
 fn wall_overlap(domain: &Polygon, d: &Disc) -> f64 {
     let p = [d.x, d.z];
     let dist = domain.distance_to_boundary(p);
-    let depth = if domain.contains(p) { d.r - dist } else { d.r + dist };
+    let depth = if domain.contains(p) {
+        d.r - dist
+    } else {
+        d.r + dist
+    };
     depth / d.r
 }
 
 /// Overlap of a pair as a fraction of the smaller radius (negative for a gap).
 fn pair_overlap(a: &Disc, b: &Disc) -> f64 {
-    (a.r + b.r - (a.x - b.x).hypot(a.z - b.z)) / a.r.min(b.r)
+    (a.r + b.r - norm(a.x - b.x, a.z - b.z)) / a.r.min(b.r)
 }
 
 /// Largest pair or wall overlap of the current positions.
-fn exact_overlap(domain: &Polygon, discs: &[Disc], grid: &mut Grid) -> f64 {
-    grid.fill(discs);
-    let mut worst = discs
+fn exact_overlap(domain: &Polygon, bodies: &[Body], grid: &mut Grid) -> f64 {
+    grid.fill(bodies, |b| [b.disc.x, b.disc.z]);
+    let mut worst = bodies
         .iter()
-        .fold(0.0f64, |m, d| m.max(wall_overlap(domain, d)));
-    grid.for_each_pair(|i, j| worst = worst.max(pair_overlap(&discs[i], &discs[j])));
+        .fold(0.0f64, |m, b| m.max(wall_overlap(domain, &b.disc)));
+    grid.for_each_pair(|i, j| worst = worst.max(pair_overlap(&bodies[i].disc, &bodies[j].disc)));
     worst
 }
 
@@ -558,7 +624,7 @@ pub fn tributary_areas(domain: &Polygon, discs: &[Disc]) -> Vec<f64> {
     }
     // About one disc per cell; the ring search below needs no particular cell size.
     let mut grid = Grid::new(lo, hi, 0.0, discs.len());
-    grid.fill(discs);
+    grid.fill(discs, |d| [d.x, d.z]);
     let mut cell = Vec::new();
     let mut scratch = Vec::new();
     (0..discs.len())
@@ -593,7 +659,7 @@ fn power_cell_area(
     for k in 0isize.. {
         for z in (cz - k).max(0)..=(cz + k).min(nz - 1) {
             let edge_row = z == cz - k || z == cz + k;
-            let step = if edge_row || k == 0 { 1 } else { 2 * k };
+            let step = if edge_row { 1 } else { 2 * k };
             let mut x = cx - k;
             while x <= cx + k {
                 if x >= 0 && x < nx {
@@ -625,8 +691,14 @@ fn power_cell_area(
                 x += step;
             }
         }
-        let (x0, z0) = (grid.lo[0] + (cx - k) as f64 * grid.h, grid.lo[1] + (cz - k) as f64 * grid.h);
-        let (x1, z1) = (x0 + (2 * k + 1) as f64 * grid.h, z0 + (2 * k + 1) as f64 * grid.h);
+        let (x0, z0) = (
+            grid.lo[0] + (cx - k) as f64 * grid.h,
+            grid.lo[1] + (cz - k) as f64 * grid.h,
+        );
+        let (x1, z1) = (
+            x0 + (2 * k + 1) as f64 * grid.h,
+            z0 + (2 * k + 1) as f64 * grid.h,
+        );
         let mut unvisited = f64::INFINITY;
         if cx - k > 0 {
             unvisited = unvisited.min(me.x - x0);
@@ -652,7 +724,7 @@ fn power_cell_area(
 }
 
 fn farthest(poly: &[[f64; 2]]) -> f64 {
-    poly.iter().fold(0.0f64, |m, v| m.max(v[0].hypot(v[1])))
+    poly.iter().fold(0.0f64, |m, v| m.max(norm(v[0], v[1])))
 }
 
 /// Sutherland–Hodgman: keeps the part of `poly` with p . n <= c. For a non-convex polygon the
@@ -680,7 +752,7 @@ pub struct PackingStats {
     pub count: usize,
     pub porosity: f64,
     pub mean_coordination: f64,
-    /// As fraction of smaller radius.
+    /// As fraction of the smaller radius of the pair (of the disc's radius against a wall).
     pub max_overlap: f64,
 }
 
@@ -691,7 +763,7 @@ pub struct PackingStats {
 /// disc–disc contacts per disc averaged over all discs, boundary discs included and wall
 /// contacts not counted, so it falls below the bulk value near walls: a hexagonal block of
 /// nx-disc even rows and (nx-1)-disc odd rows gives 6 for every interior disc but
-/// 2 * contacts / count overall (e.g. 5.3 for 10 x 10). `max_overlap` is the largest of the
+/// 2 * contacts / count overall (5.2 for 10 rows of 10 and 9). `max_overlap` is the largest of the
 /// pair overlaps (fraction of the smaller radius) and the wall penetrations (fraction of the
 /// disc's radius), and 0 when nothing overlaps.
 pub fn stats(domain: &Polygon, discs: &[Disc], contact_gap: f64) -> PackingStats {
@@ -726,12 +798,12 @@ fn contact_counts(discs: &[Disc], contact_gap: f64) -> (Vec<usize>, f64) {
     }
     let reach = 1.0 + contact_gap.max(0.0);
     let mut grid = Grid::new(lo, hi, 2.0 * rmax * reach, discs.len());
-    grid.fill(discs);
+    grid.fill(discs, |d| [d.x, d.z]);
     let mut worst = 0.0f64;
     grid.for_each_pair(|i, j| {
         let (a, b) = (&discs[i], &discs[j]);
         worst = worst.max(pair_overlap(a, b));
-        let gap = (a.x - b.x).hypot(a.z - b.z) - (a.r + b.r);
+        let gap = norm(a.x - b.x, a.z - b.z) - (a.r + b.r);
         if gap <= contact_gap * (a.r + b.r) {
             counts[i] += 1;
             counts[j] += 1;
@@ -752,16 +824,18 @@ struct Grid {
 }
 
 impl Grid {
-    /// Cells at least `min_h` wide, and no more cells than about `n` so sparse sets stay cheap.
+    /// Cells at least `min_h` wide, and at most about 3n of them (n per row or column) so
+    /// that sparse or thin sets stay cheap.
     fn new(lo: [f64; 2], hi: [f64; 2], min_h: f64, n: usize) -> Grid {
         let (w, ht) = (hi[0] - lo[0], hi[1] - lo[1]);
-        let mut h = min_h.max((w * ht / n.max(1) as f64).sqrt());
-        // A set on one point or one line has no area to divide.
-        if !(h > 0.0) {
-            h = w.max(ht).max(1.0);
+        let n = n.max(1) as f64;
+        let mut h = min_h.max((w * ht / n).sqrt()).max(w.max(ht) / n);
+        // Points all in one place leave nothing to divide.
+        if h.is_nan() || h <= 0.0 {
+            h = 1.0;
         }
-        let nx = (w / h).floor() as usize + 1;
-        let nz = (ht / h).floor() as usize + 1;
+        let nx = (w / h) as usize + 1;
+        let nz = (ht / h) as usize + 1;
         Grid {
             lo,
             h,
@@ -773,10 +847,13 @@ impl Grid {
         }
     }
 
+    /// Points outside the box go to the nearest border cell.
     fn cell_coords(&self, p: [f64; 2]) -> (usize, usize) {
-        let ix = ((p[0] - self.lo[0]) / self.h).floor().max(0.0).min((self.nx - 1) as f64);
-        let iz = ((p[1] - self.lo[1]) / self.h).floor().max(0.0).min((self.nz - 1) as f64);
-        (ix as usize, iz as usize)
+        // Truncation is floor here because negatives are clamped first (and is much cheaper
+        // than a libm floor call).
+        let ix = ((p[0] - self.lo[0]) / self.h).max(0.0) as usize;
+        let iz = ((p[1] - self.lo[1]) / self.h).max(0.0) as usize;
+        (ix.min(self.nx - 1), iz.min(self.nz - 1))
     }
 
     fn cell_index(&self, p: [f64; 2]) -> usize {
@@ -784,12 +861,12 @@ impl Grid {
         iz * self.nx + ix
     }
 
-    fn fill(&mut self, discs: &[Disc]) {
+    fn fill<T>(&mut self, items: &[T], pos: impl Fn(&T) -> [f64; 2]) {
         let cells = self.nx * self.nz;
         self.start.clear();
         self.start.resize(cells + 1, 0);
-        for d in discs {
-            let c = self.cell_index([d.x, d.z]);
+        for item in items {
+            let c = self.cell_index(pos(item));
             self.start[c + 1] += 1;
         }
         for c in 0..cells {
@@ -797,11 +874,27 @@ impl Grid {
         }
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.start[..cells]);
-        self.items.resize(discs.len(), 0);
-        for (i, d) in discs.iter().enumerate() {
-            let c = self.cell_index([d.x, d.z]);
+        self.items.resize(items.len(), 0);
+        for (i, item) in items.iter().enumerate() {
+            let c = self.cell_index(pos(item));
             self.items[self.cursor[c]] = i;
             self.cursor[c] += 1;
+        }
+    }
+
+    /// Like `fill`, but also reorders `items` by cell so that neighbours sit close in memory.
+    fn sort<T: Copy>(
+        &mut self,
+        items: &mut Vec<T>,
+        spare: &mut Vec<T>,
+        pos: impl Fn(&T) -> [f64; 2],
+    ) {
+        self.fill(items, pos);
+        spare.clear();
+        spare.extend(self.items.iter().map(|&k| items[k]));
+        std::mem::swap(items, spare);
+        for (k, item) in self.items.iter_mut().enumerate() {
+            *item = k;
         }
     }
 
@@ -811,16 +904,9 @@ impl Grid {
 
     /// Every pair of items in the same or adjacent cells, once.
     fn for_each_pair(&self, mut f: impl FnMut(usize, usize)) {
-        self.for_each_pair_ordered(false, &mut f)
-    }
-
-    fn for_each_pair_ordered(&self, reverse: bool, mut f: impl FnMut(usize, usize)) {
         let nx = self.nx;
-        let cells = nx * self.nz;
-        for step in 0..cells {
-            let c = if reverse { cells - 1 - step } else { step };
-            let (cx, cz) = (c % nx, c / nx);
-            {
+        for cz in 0..self.nz {
+            for cx in 0..nx {
                 let here = self.cell(cz * nx + cx);
                 for (k, &i) in here.iter().enumerate() {
                     for &j in &here[k + 1..] {
@@ -864,5 +950,680 @@ impl Grid {
             }
         }
         deep
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SQRT3: f64 = 1.732_050_807_568_877_2;
+
+    fn l_shape() -> Polygon {
+        // 4 x 4 square without its upper-right 2 x 2 quarter, clockwise on purpose.
+        Polygon {
+            vertices: vec![
+                [0.0, 0.0],
+                [0.0, 4.0],
+                [2.0, 4.0],
+                [2.0, 2.0],
+                [4.0, 2.0],
+                [4.0, 0.0],
+            ],
+        }
+    }
+
+    fn spec(porosity: f64, seed: u64) -> RandomSpec {
+        RandomSpec {
+            rmin: 1.0,
+            rmax: 2.0,
+            distribution: RadiusDistribution::Uniform,
+            porosity,
+            seed,
+            overlap_tolerance: 1e-3,
+        }
+    }
+
+    /// Square that holds about `n` discs of `spec` at its porosity.
+    fn square_for(n: f64, s: &RandomSpec) -> Polygon {
+        let mean_r2 = (s.rmin * s.rmin + s.rmin * s.rmax + s.rmax * s.rmax) / 3.0;
+        let side = (n * PI * mean_r2 / (1.0 - s.porosity)).sqrt();
+        Polygon::rectangle(0.0, 0.0, side, side)
+    }
+
+    /// All pairwise overlaps and wall penetrations by brute force, independent of the grid.
+    fn brute_max_overlap(domain: &Polygon, discs: &[Disc]) -> f64 {
+        let mut worst = 0.0f64;
+        for (i, a) in discs.iter().enumerate() {
+            worst = worst.max(wall_overlap(domain, a));
+            for b in &discs[i + 1..] {
+                worst = worst.max(pair_overlap(a, b));
+            }
+        }
+        worst
+    }
+
+    /// Power cell of disc i clipped by every other disc, no neighbour search.
+    fn brute_cell_area(domain: &Polygon, discs: &[Disc], i: usize) -> f64 {
+        let me = discs[i];
+        let mut cell: Vec<[f64; 2]> = domain
+            .vertices
+            .iter()
+            .map(|v| [v[0] - me.x, v[1] - me.z])
+            .collect();
+        let mut scratch = Vec::new();
+        for (j, o) in discs.iter().enumerate() {
+            if j != i {
+                let (dx, dz) = (o.x - me.x, o.z - me.z);
+                clip(
+                    &mut cell,
+                    &mut scratch,
+                    [dx, dz],
+                    0.5 * (dx * dx + dz * dz + me.r * me.r - o.r * o.r),
+                );
+            }
+        }
+        if cell.len() < 3 {
+            0.0
+        } else {
+            shoelace(&cell).abs()
+        }
+    }
+
+    fn porosity_of(domain: &Polygon, discs: &[Disc]) -> f64 {
+        1.0 - discs.iter().map(|d| PI * d.r * d.r).sum::<f64>() / domain.area()
+    }
+
+    #[test]
+    fn rectangle_area_contains_distance() {
+        let p = Polygon::rectangle(1.0, -2.0, 4.0, 3.0);
+        assert!(p.validate().is_ok());
+        assert_eq!(p.area(), 15.0);
+        assert!(p.contains([2.0, 0.0]));
+        assert!(!p.contains([0.5, 0.0]));
+        assert!(!p.contains([2.0, 3.5]));
+        assert!((p.distance_to_boundary([2.0, 0.0]) - 1.0).abs() < 1e-15);
+        assert!((p.distance_to_boundary([0.0, 4.0]) - 2f64.sqrt()).abs() < 1e-15);
+        assert_eq!(p.bounding_box(), ([1.0, -2.0], [4.0, 3.0]));
+        // Corners given the other way round give the same (clockwise) rectangle.
+        assert_eq!(Polygon::rectangle(4.0, 3.0, 1.0, -2.0).area(), 15.0);
+    }
+
+    #[test]
+    fn triangle_area_and_contains() {
+        let ccw = Polygon {
+            vertices: vec![[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]],
+        };
+        let cw = Polygon {
+            vertices: vec![[0.0, 0.0], [0.0, 3.0], [4.0, 0.0]],
+        };
+        for t in [&ccw, &cw] {
+            assert!(t.validate().is_ok());
+            assert_eq!(t.area(), 6.0);
+            assert!(t.contains([1.0, 1.0]));
+            assert!(!t.contains([3.0, 2.0]));
+            assert!(!t.contains([-0.1, 1.0]));
+            // Distance to the hypotenuse 3x + 4z = 12 from (1, 1) is 5/5.
+            assert!((t.distance_to_boundary([1.0, 1.0]) - 1.0).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn l_shape_area_contains_distance() {
+        let l = l_shape();
+        assert!(l.validate().is_ok());
+        assert_eq!(l.area(), 12.0);
+        assert!(l.contains([1.0, 3.0]));
+        assert!(l.contains([3.0, 1.0]));
+        assert!(!l.contains([3.0, 3.0]));
+        assert!(!l.contains([5.0, 1.0]));
+        // Nearest boundary of (1.5, 1.5) is the reflex corner (2, 2).
+        assert!((l.distance_to_boundary([1.5, 1.5]) - 0.5 * 2f64.sqrt()).abs() < 1e-15);
+        assert!((l.distance_to_boundary([3.0, 3.0]) - 1.0).abs() < 1e-15);
+        assert!((l.distance_to_boundary([1.0, 1.0]) - 1.0).abs() < 1e-15);
+        assert_eq!(l.bounding_box(), ([0.0, 0.0], [4.0, 4.0]));
+    }
+
+    #[test]
+    fn invalid_polygons_are_rejected() {
+        let bowtie = Polygon {
+            vertices: vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]],
+        };
+        let e = bowtie.validate().unwrap_err();
+        assert!(e.contains("polygon") && e.contains("intersect"), "{e}");
+        // A vertex touching a non-adjacent edge is not simple either.
+        let pinched = Polygon {
+            vertices: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [2.0, 0.0], [0.0, 4.0]],
+        };
+        assert!(pinched.validate().unwrap_err().contains("intersect"));
+        // An edge running back over the previous one.
+        let spike = Polygon {
+            vertices: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [4.0, 2.0], [0.0, 4.0]],
+        };
+        assert!(spike.validate().unwrap_err().contains("intersect"));
+        let two = Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 0.0]],
+        };
+        assert!(two.validate().unwrap_err().contains("polygon.vertices"));
+        let nan = Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, f64::NAN], [0.0, 1.0]],
+        };
+        assert!(nan.validate().unwrap_err().contains("polygon.vertices[1]"));
+        let line = Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]],
+        };
+        assert!(line.validate().unwrap_err().starts_with("polygon"));
+        let sliver = Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0 + 1e-14]],
+        };
+        assert!(sliver.validate().unwrap_err().contains("polygon area"));
+        let repeated = Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+        };
+        assert!(repeated
+            .validate()
+            .unwrap_err()
+            .contains("polygon.vertices[1]"));
+        assert!(Polygon::rectangle(0.0, 0.0, 0.0, 1.0).validate().is_err());
+    }
+
+    #[test]
+    fn square_lattice_counts_and_order() {
+        let r = 0.3;
+        for (nx, nz) in [(1, 1), (7, 4), (13, 9)] {
+            let (x0, z0) = (-3.7, 12.1);
+            let p = Polygon::rectangle(x0, z0, x0 + 2.0 * r * nx as f64, z0 + 2.0 * r * nz as f64);
+            let d = lattice(&p, Lattice::Square, r).unwrap();
+            assert_eq!(d.len(), nx * nz);
+            for w in d.windows(2) {
+                assert!(w[1].z > w[0].z || (w[1].z == w[0].z && w[1].x > w[0].x));
+            }
+            assert!((d[0].x - (x0 + r)).abs() < 1e-12 && (d[0].z - (z0 + r)).abs() < 1e-12);
+            // A hair less room loses the last column and row.
+            let tight = Polygon::rectangle(
+                x0,
+                z0,
+                x0 + 2.0 * r * nx as f64 - 1e-6,
+                z0 + 2.0 * r * nz as f64,
+            );
+            if nx > 1 {
+                assert_eq!(
+                    lattice(&tight, Lattice::Square, r).unwrap().len(),
+                    (nx - 1) * nz
+                );
+            }
+        }
+    }
+
+    /// Hexagonal block: nx discs in even rows, nx - 1 in odd rows, nz rows.
+    fn hex_block(nx: usize, nz: usize, r: f64) -> (Polygon, Vec<Disc>) {
+        let p = Polygon::rectangle(
+            0.0,
+            0.0,
+            2.0 * r * nx as f64,
+            2.0 * r + SQRT3 * r * (nz - 1) as f64,
+        );
+        let d = lattice(&p, Lattice::Hexagonal, r).unwrap();
+        (p, d)
+    }
+
+    #[test]
+    fn hexagonal_lattice_counts_and_touching() {
+        let r = 0.5;
+        let (nx, nz) = (9, 8);
+        let (p, d) = hex_block(nx, nz, r);
+        assert_eq!(d.len(), nz.div_ceil(2) * nx + nz / 2 * (nx - 1));
+        for w in d.windows(2) {
+            assert!(w[1].z > w[0].z || (w[1].z == w[0].z && w[1].x > w[0].x));
+        }
+        for a in &d {
+            let near: Vec<f64> = d
+                .iter()
+                .map(|b| norm(a.x - b.x, a.z - b.z))
+                .filter(|&dist| dist > 0.0 && dist < 2.0 * r * 1.01)
+                .collect();
+            for dist in &near {
+                assert!((dist - 2.0 * r).abs() < 1e-12, "neighbour at {dist}");
+            }
+            if p.distance_to_boundary([a.x, a.z]) > 2.5 * r {
+                assert_eq!(near.len(), 6, "interior disc at ({}, {})", a.x, a.z);
+            }
+            assert!(p.distance_to_boundary([a.x, a.z]) >= r * (1.0 - 1e-9));
+        }
+    }
+
+    #[test]
+    fn lattice_inside_l_shape() {
+        let l = l_shape();
+        for kind in [Lattice::Square, Lattice::Hexagonal] {
+            let r = 0.25;
+            let d = lattice(&l, kind, r).unwrap();
+            for a in &d {
+                assert!(l.contains([a.x, a.z]));
+                assert!(l.distance_to_boundary([a.x, a.z]) >= r * (1.0 - 1e-9));
+            }
+            // The notch holds none, the rest of the bounding box lattice is all there.
+            let full = lattice(&Polygon::rectangle(0.0, 0.0, 4.0, 4.0), kind, r).unwrap();
+            let clear_of_notch = full
+                .iter()
+                .filter(|a| a.x + r <= 2.0 + 1e-9 || a.z + r <= 2.0 + 1e-9)
+                .count();
+            assert_eq!(d.len(), clear_of_notch);
+        }
+        // 8 x 8 on the full square less the 4 x 4 in the notch.
+        assert_eq!(lattice(&l, Lattice::Square, 0.25).unwrap().len(), 48);
+    }
+
+    #[test]
+    fn lattice_errors() {
+        let p = Polygon::rectangle(0.0, 0.0, 1.0, 1.0);
+        assert!(lattice(&p, Lattice::Square, 0.0)
+            .unwrap_err()
+            .contains("lattice.r"));
+        assert!(lattice(&p, Lattice::Square, f64::NAN)
+            .unwrap_err()
+            .contains("lattice.r"));
+        assert!(lattice(&p, Lattice::Hexagonal, 0.6)
+            .unwrap_err()
+            .contains("lattice.r = 0.6"));
+        let bad = Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
+        };
+        assert!(lattice(&bad, Lattice::Square, 0.1)
+            .unwrap_err()
+            .contains("lattice.domain: polygon"));
+    }
+
+    #[test]
+    fn tributary_areas_of_lattices() {
+        let r = 1.0;
+        let (p, d) = hex_block(10, 9, r);
+        let areas = tributary_areas(&p, &d);
+        let sum: f64 = areas.iter().sum();
+        assert!(
+            (sum - p.area()).abs() <= 1e-9 * p.area(),
+            "{sum} vs {}",
+            p.area()
+        );
+        let (cx, cz) = (10.0 * r, (2.0 + SQRT3 * 8.0) * r / 2.0);
+        let mid = (0..d.len())
+            .min_by(|&a, &b| {
+                let da = norm(d[a].x - cx, d[a].z - cz);
+                let db = norm(d[b].x - cx, d[b].z - cz);
+                da.total_cmp(&db)
+            })
+            .unwrap();
+        assert!(
+            (areas[mid] - 2.0 * SQRT3 * r * r).abs() < 1e-12,
+            "{}",
+            areas[mid]
+        );
+
+        let sq = Polygon::rectangle(0.5, 0.5, 12.5, 8.5);
+        let d = lattice(&sq, Lattice::Square, r).unwrap();
+        let areas = tributary_areas(&sq, &d);
+        // Discs touch the walls, so every cell is a 2r x 2r square.
+        for a in &areas {
+            assert!((a - 4.0).abs() < 1e-12, "{a}");
+        }
+    }
+
+    #[test]
+    fn tributary_areas_in_l_shape_match_brute_force() {
+        let l = Polygon {
+            vertices: l_shape()
+                .vertices
+                .iter()
+                .map(|v| [10.0 * v[0], 10.0 * v[1]])
+                .collect(),
+        };
+        let mut s = spec(0.3, 7);
+        s.rmin = 0.5;
+        s.rmax = 1.5;
+        let d = random(&l, &s).unwrap();
+        let areas = tributary_areas(&l, &d);
+        let sum: f64 = areas.iter().sum();
+        assert!(
+            (sum - l.area()).abs() <= 1e-9 * l.area(),
+            "{sum} vs {}",
+            l.area()
+        );
+        for i in (0..d.len()).step_by(7) {
+            let b = brute_cell_area(&l, &d, i);
+            assert!(
+                (areas[i] - b).abs() <= 1e-9 * b.max(1.0),
+                "disc {i}: {} vs {b}",
+                areas[i]
+            );
+        }
+        // A sparse set: cells reach far, and the search must still find every neighbour.
+        let few = [
+            Disc {
+                x: 1.0,
+                z: 1.0,
+                r: 0.2,
+            },
+            Disc {
+                x: 38.0,
+                z: 3.0,
+                r: 0.9,
+            },
+            Disc {
+                x: 3.0,
+                z: 37.0,
+                r: 0.1,
+            },
+            Disc {
+                x: 19.0,
+                z: 19.0,
+                r: 0.5,
+            },
+        ];
+        let areas = tributary_areas(&l, &few);
+        assert!((areas.iter().sum::<f64>() - l.area()).abs() <= 1e-9 * l.area());
+        for (i, area) in areas.iter().enumerate() {
+            assert!((area - brute_cell_area(&l, &few, i)).abs() < 1e-9);
+        }
+        assert_eq!(tributary_areas(&l, &few[..1]), vec![l.area()]);
+    }
+
+    #[test]
+    fn tributary_areas_share_coincident_discs() {
+        let p = Polygon::rectangle(0.0, 0.0, 4.0, 2.0);
+        let d = [
+            Disc {
+                x: 1.0,
+                z: 1.0,
+                r: 0.5,
+            },
+            Disc {
+                x: 1.0,
+                z: 1.0,
+                r: 0.5,
+            },
+            Disc {
+                x: 3.0,
+                z: 1.0,
+                r: 0.5,
+            },
+        ];
+        assert_eq!(tributary_areas(&p, &d), vec![4.0, 0.0, 4.0]);
+        assert!(tributary_areas(&p, &[]).is_empty());
+    }
+
+    #[test]
+    fn radii_hit_the_target_area() {
+        for distribution in [RadiusDistribution::Uniform, RadiusDistribution::UniformArea] {
+            let mut s = spec(0.2, 3);
+            s.distribution = distribution;
+            let target = 5000.0;
+            let radii = draw_radii(target, &s, &mut Pcg64::seed_from_u64(3)).unwrap();
+            let solid: f64 = radii.iter().map(|r| PI * r * r).sum();
+            assert!((solid - target).abs() < 1e-9 * target, "{solid}");
+            assert!(radii.iter().all(|&r| (1.0..=2.0).contains(&r)));
+            let n = radii.len() as f64;
+            let mean_r = radii.iter().sum::<f64>() / n;
+            let mean_r2 = radii.iter().map(|r| r * r).sum::<f64>() / n;
+            match distribution {
+                RadiusDistribution::Uniform => assert!((mean_r - 1.5).abs() < 0.05, "{mean_r}"),
+                RadiusDistribution::UniformArea => {
+                    assert!((mean_r2 - 2.5).abs() < 0.15, "{mean_r2}")
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn random_packing_meets_porosity_and_tolerance() {
+        for (porosity, distribution) in [
+            (0.2, RadiusDistribution::Uniform),
+            (0.3, RadiusDistribution::UniformArea),
+        ] {
+            let mut s = spec(porosity, 11);
+            s.distribution = distribution;
+            let domain = square_for(1500.0, &s);
+            let d = random(&domain, &s).unwrap();
+            assert!(d.len() > 1300, "{}", d.len());
+            let reached = porosity_of(&domain, &d);
+            assert!((reached - porosity).abs() <= 0.02 * porosity, "{reached}");
+            assert!(brute_max_overlap(&domain, &d) <= s.overlap_tolerance);
+            assert!(d.iter().all(|a| (s.rmin..=s.rmax).contains(&a.r)));
+            let st = stats(&domain, &d, 1e-3);
+            assert_eq!(st.count, d.len());
+            assert!((st.porosity - reached).abs() < 1e-12);
+            assert!(st.max_overlap <= s.overlap_tolerance);
+        }
+    }
+
+    #[test]
+    fn random_packing_reaches_porosity_018_in_l_shape_and_square() {
+        let s = spec(0.18, 5);
+        let square = square_for(3000.0, &s);
+        let d = random(&square, &s).unwrap();
+        assert!((porosity_of(&square, &d) - 0.18).abs() < 0.02 * 0.18);
+        assert!(brute_max_overlap(&square, &d) <= 1e-3);
+        let st = stats(&square, &d, 1e-3);
+        assert!(st.mean_coordination > 2.0, "{}", st.mean_coordination);
+
+        let mut s = spec(0.25, 5);
+        s.overlap_tolerance = 1e-6;
+        let l = Polygon {
+            vertices: l_shape()
+                .vertices
+                .iter()
+                .map(|v| [15.0 * v[0], 15.0 * v[1]])
+                .collect(),
+        };
+        let d = random(&l, &s).unwrap();
+        assert!(brute_max_overlap(&l, &d) <= 1e-6);
+        assert!(d.iter().all(|a| l.contains([a.x, a.z])));
+    }
+
+    #[test]
+    fn random_packing_is_deterministic() {
+        let s = spec(0.25, 42);
+        let domain = square_for(400.0, &s);
+        let a = random(&domain, &s).unwrap();
+        let b = random(&domain, &s).unwrap();
+        let bits = |d: &[Disc]| -> Vec<[u64; 3]> {
+            d.iter()
+                .map(|c| [c.x.to_bits(), c.z.to_bits(), c.r.to_bits()])
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b));
+        let c = random(&domain, &spec(0.25, 43)).unwrap();
+        assert_ne!(bits(&a), bits(&c));
+    }
+
+    #[test]
+    fn random_spec_errors_name_the_field() {
+        let domain = Polygon::rectangle(0.0, 0.0, 50.0, 50.0);
+        let cases: Vec<(RandomSpec, &str)> = vec![
+            (
+                RandomSpec {
+                    rmin: 0.0,
+                    ..spec(0.2, 1)
+                },
+                "packing.rmin = 0",
+            ),
+            (
+                RandomSpec {
+                    rmin: -1.0,
+                    ..spec(0.2, 1)
+                },
+                "packing.rmin = -1",
+            ),
+            (
+                RandomSpec {
+                    rmax: 0.5,
+                    ..spec(0.2, 1)
+                },
+                "packing.rmax = 0.5",
+            ),
+            (
+                RandomSpec {
+                    rmax: f64::INFINITY,
+                    ..spec(0.2, 1)
+                },
+                "packing.rmax = inf",
+            ),
+            (spec(0.0, 1), "packing.porosity = 0:"),
+            (spec(1.0, 1), "packing.porosity = 1:"),
+            (spec(f64::NAN, 1), "packing.porosity = NaN"),
+            (spec(0.05, 1), "packing.porosity = 0.05: below"),
+            (
+                RandomSpec {
+                    overlap_tolerance: 0.0,
+                    ..spec(0.2, 1)
+                },
+                "packing.overlap_tolerance = 0",
+            ),
+            (
+                RandomSpec {
+                    rmin: 1.0,
+                    rmax: 30.0,
+                    ..spec(0.2, 1)
+                },
+                "packing.rmax = 30",
+            ),
+            (
+                RandomSpec {
+                    rmin: 1e-4,
+                    rmax: 1e-4,
+                    ..spec(0.2, 1)
+                },
+                "packing.rmin = 0.0001",
+            ),
+        ];
+        for (s, expected) in cases {
+            let e = random(&domain, &s).unwrap_err();
+            assert!(e.starts_with(expected), "{e}");
+        }
+        let bowtie = Polygon {
+            vertices: vec![[0.0, 0.0], [9.0, 9.0], [9.0, 0.0], [0.0, 9.0]],
+        };
+        assert!(random(&bowtie, &spec(0.2, 1))
+            .unwrap_err()
+            .starts_with("packing.domain: polygon"));
+        // A thin sliver wider than 2 rmax in its bounding box but nowhere 2 rmax thick.
+        let sliver = Polygon {
+            vertices: vec![[0.0, 0.0], [40.0, 0.0], [0.0, 4.1]],
+        };
+        assert!(random(&sliver, &spec(0.5, 1))
+            .unwrap_err()
+            .starts_with("packing.rmax = 2: no centre"));
+    }
+
+    #[test]
+    fn overfull_domain_reports_reached_overlap() {
+        let s = spec(0.13, 1);
+        let domain = square_for(150.0, &s);
+        let e = random(&domain, &s).unwrap_err();
+        assert!(
+            e.starts_with("packing.porosity = 0.13: after") && e.contains("raise the porosity"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn stats_of_hexagonal_block() {
+        let r = 1.0;
+        let (nx, nz) = (10, 10);
+        let (p, d) = hex_block(nx, nz, r);
+        let (counts, worst) = contact_counts(&d, 1e-9);
+        assert!(worst.abs() < 1e-12);
+        let interior: Vec<usize> = (0..d.len())
+            .filter(|&i| p.distance_to_boundary([d[i].x, d[i].z]) > 2.5 * r)
+            .map(|i| counts[i])
+            .collect();
+        assert!(interior.len() > 40);
+        assert!(interior.iter().all(|&c| c == 6), "{interior:?}");
+        let st = stats(&p, &d, 1e-9);
+        let contacts = nz.div_ceil(2) * (nx - 1) + nz / 2 * (nx - 2) + (nz - 1) * 2 * (nx - 1);
+        assert_eq!(st.count, 95);
+        assert!((st.mean_coordination - 2.0 * contacts as f64 / 95.0).abs() < 1e-12);
+        assert!((st.mean_coordination - 5.2).abs() < 1e-12);
+        let expected_porosity = 1.0 - 95.0 * PI / p.area();
+        assert!((st.porosity - expected_porosity).abs() < 1e-12);
+        assert!(st.max_overlap < 1e-12);
+        // A gap just over contact_gap drops every contact.
+        let apart: Vec<Disc> = d
+            .iter()
+            .map(|a| Disc {
+                r: a.r * (1.0 - 2e-3),
+                ..*a
+            })
+            .collect();
+        assert_eq!(stats(&p, &apart, 1e-3).mean_coordination, 0.0);
+    }
+
+    #[test]
+    fn stats_measures_pair_and_wall_overlap() {
+        let p = Polygon::rectangle(0.0, 0.0, 10.0, 10.0);
+        let d = [
+            Disc {
+                x: 5.0,
+                z: 5.0,
+                r: 1.0,
+            },
+            Disc {
+                x: 6.9,
+                z: 5.0,
+                r: 1.0,
+            },
+            Disc {
+                x: 1.0,
+                z: 1.0,
+                r: 1.0,
+            },
+        ];
+        let st = stats(&p, &d, 0.0);
+        assert!((st.max_overlap - 0.1).abs() < 1e-12, "{}", st.max_overlap);
+        assert!((st.mean_coordination - 2.0 / 3.0).abs() < 1e-15);
+        let wall = [Disc {
+            x: 0.5,
+            z: 5.0,
+            r: 1.0,
+        }];
+        assert!((stats(&p, &wall, 0.0).max_overlap - 0.5).abs() < 1e-12);
+        let none = stats(&p, &[], 0.0);
+        assert_eq!(
+            (none.count, none.porosity, none.mean_coordination),
+            (0, 1.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn grid_pairs_match_brute_force() {
+        let mut rng = Pcg64::seed_from_u64(9);
+        let discs: Vec<Disc> = (0..600)
+            .map(|_| Disc {
+                x: 30.0 * rng.random::<f64>(),
+                z: 17.0 * rng.random::<f64>(),
+                r: 0.5,
+            })
+            .collect();
+        let h = 1.3;
+        let mut grid = Grid::new([0.0, 0.0], [30.0, 17.0], h, discs.len());
+        grid.fill(&discs, |d| [d.x, d.z]);
+        let mut found = Vec::new();
+        grid.for_each_pair(|i, j| {
+            if norm(discs[i].x - discs[j].x, discs[i].z - discs[j].z) < h {
+                found.push((i.min(j), i.max(j)));
+            }
+        });
+        found.sort();
+        let before = found.len();
+        found.dedup();
+        assert_eq!(before, found.len(), "a pair was visited twice");
+        let mut brute = Vec::new();
+        for i in 0..discs.len() {
+            for j in i + 1..discs.len() {
+                if norm(discs[i].x - discs[j].x, discs[i].z - discs[j].z) < h {
+                    brute.push((i, j));
+                }
+            }
+        }
+        assert_eq!(found, brute);
     }
 }
