@@ -148,7 +148,9 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     }
     let mut hist = Histories { energy, sensors, before: vec![Vec::new(); p.sensors.len()] };
     let total: u64 = p.stages.iter().map(|s| s.steps).sum();
-    let bar = if opts.progress { indicatif::ProgressBar::new(total) } else { indicatif::ProgressBar::hidden() };
+    // The bar appears only once a run has taken a couple of seconds: short runs stay quiet.
+    let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
+    let mut bar_shown = false;
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} steps  {elapsed_precise} elapsed, ETA {eta}")
             .expect("static template")
@@ -231,6 +233,10 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             }
             if s % 256 == 0 {
                 bar.inc(256);
+                if opts.progress && !bar_shown && started.elapsed().as_secs_f64() > 2.0 {
+                    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                    bar_shown = true;
+                }
                 if interrupted() {
                     status = "interrupted".into();
                     failure = Some(Error::Io(format!("interrupted at step {} (t = {:.6e} s); results so far are in {}", p.sim.step, p.sim.time, out.display())));
