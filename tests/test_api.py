@@ -91,3 +91,39 @@ def test_random_packing_is_reproducible_and_seed_dependent():
     assert s1.n != s3.n or not np.array_equal(s1.position, s3.position)
     porosity = 1 - np.sum(np.pi * s1.radius**2) / (0.6 * 0.4)
     assert porosity == pytest.approx(0.25, rel=0.02)
+
+
+def test_gravity_stage_stops_on_the_unbalanced_force_ratio(tmp_path):
+    stage = {"name": "gravity", "duration": 5.0, "local_damping": 0.7, "until_unbalanced": 1e-3}
+    # Side walls confine the block: on its own a frictional hexagonal stack spreads and never settles.
+    walls = [{"name": "floor", "from": [-1, 0], "to": [2, 0], "material": "rock"},
+             {"name": "left", "from": [0, 0.001], "to": [0, 1], "material": "rock"},
+             {"name": "right", "from": [0.5, 0.001], "to": [0.5, 1], "material": "rock"}]
+    summary = exdem.run(small_case(stage=[stage], wall=walls), tmp_path, progress=False)
+    report = summary["stages"][0]
+    assert report["unbalanced_ratio"] < 1e-3
+    full = int(round(5.0 / summary["dt"]))
+    assert 0 < report["steps"] < full / 5, "the stage should end well before its duration"
+
+
+def test_rayleigh_stage_and_bad_values():
+    ok = exdem.Simulation(small_case(stage=[{"name": "s", "steps": 10, "rayleigh": {"ratio": 0.05, "frequencies": [100.0, 1000.0]}}]))
+    ok.run_stage("s")
+    # On stiff contacts, stiffness-proportional damping lowers the critical step: said, not ignored.
+    with pytest.raises(exdem.InputError, match=r"stiffness damping lowers the critical step"):
+        exdem.Simulation(small_case(stage=[{"name": "s", "steps": 10, "rayleigh": {"ratio": 0.05, "frequencies": [1.0, 20.0]}}]))
+    with pytest.raises(exdem.InputError, match=r"stage\[s\]\.rayleigh\.frequencies"):
+        exdem.Simulation(small_case(stage=[{"name": "s", "steps": 10, "rayleigh": {"ratio": 0.05, "frequencies": [5.0, 1.0]}}]))
+    with pytest.raises(exdem.InputError, match=r"stage\[s\]\.rayleigh"):
+        exdem.Simulation(small_case(stage=[{"name": "s", "steps": 10, "mass_damping": 1.0, "rayleigh": {"ratio": 0.05, "frequencies": [1.0, 2.0]}}]))
+
+
+def test_absorbing_and_tie_inputs_are_checked():
+    group = [{"name": "top", "region": "block", "box": [-1, 0.2, 2, 1]}, {"name": "left", "region": "block", "box": [-1, -1, 0.03, 1]}]
+    with pytest.raises(exdem.InputError, match=r"absorbing\[0\]\.normal"):
+        exdem.Simulation(small_case(group=group, absorbing=[{"group": "top", "normal": "up"}]))
+    with pytest.raises(exdem.InputError, match=r"tie\[0\]\.b"):
+        exdem.Simulation(small_case(group=group, tie=[{"a": "left", "b": "top"}]))
+    sim = exdem.Simulation(small_case(group=group, absorbing=[{"group": "top", "normal": "+z"}]))
+    sim.step(10)
+    assert sim.energy()["radiated"] >= 0

@@ -83,7 +83,7 @@ def test_interrupted_run_keeps_valid_files(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["steps"] > 0
     rows = list(csv.DictReader(open(out / "energy.csv")))
-    assert len(rows) > 5 and all(len(r) == 11 for r in rows)
+    assert len(rows) > 5 and all(len(r) == 13 for r in rows)
     for entry in ET.parse(out / "elements.pvd").getroot().findall(".//DataSet"):
         ET.parse(out / entry.get("file"))
 

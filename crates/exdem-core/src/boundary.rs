@@ -78,6 +78,54 @@ pub struct BoundaryCondition {
     pub prescription: Prescription,
 }
 
+/// A Lysmer–Kuhlemeyer absorbing boundary on an edge of the model whose outward normal lies along
+/// x or z: viscous dashpots ρV_p (normal) and ρV_s (tangential) per unit length and depth, driven by
+/// a free-field velocity so that the incident wave enters while the outgoing one leaves:
+/// F = c (v_ff − v) per dof, with v_ff the outcrop velocity (twice the incident wave's).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AbsorbingBoundary {
+    pub group: String,
+    pub elements: Vec<u32>,
+    /// Dashpot coefficient (N s/m) of each element for x and z.
+    pub dashpot: Vec<[f64; 2]>,
+    /// Free-field (outcrop) velocity along x and z; `None`: a quiet boundary.
+    pub input: [Option<TimeFunction>; 2],
+}
+
+impl AbsorbingBoundary {
+    /// Dashpots for `elements` on an edge with outward normal along `normal_axis` (0 = x, 1 = z):
+    /// each element's share of the edge is half the distance to its neighbours along the edge
+    /// (the end elements reach out by their radius), times the model depth.
+    pub fn lysmer(model: &crate::model::Model, group: &str, elements: Vec<u32>, normal_axis: usize, input: [Option<TimeFunction>; 2]) -> Result<AbsorbingBoundary> {
+        if elements.is_empty() {
+            return Err(Error::input(format!("absorbing[{group}].group"), group, "the group is empty"));
+        }
+        let e = &model.elements;
+        let along = 1 - normal_axis;
+        let mut order: Vec<u32> = elements.clone();
+        order.sort_by(|&a, &b| e.reference[a as usize][along].total_cmp(&e.reference[b as usize][along]));
+        let s: Vec<f64> = order.iter().map(|&i| e.reference[i as usize][along]).collect();
+        let n = order.len();
+        let mut dashpot = vec![[0.0; 2]; n];
+        for k in 0..n {
+            let i = order[k] as usize;
+            let lo = if k == 0 { s[0] - e.radius[i] } else { 0.5 * (s[k - 1] + s[k]) };
+            let hi = if k + 1 == n { s[k] + e.radius[i] } else { 0.5 * (s[k] + s[k + 1]) };
+            let m = model.material_of(i);
+            let (vp, vs) = (m.p_wave_speed(model.plane), (m.shear_modulus() / m.density).sqrt());
+            let length = (hi - lo) * model.depth;
+            dashpot[k][normal_axis] = m.density * vp * length;
+            dashpot[k][along] = m.density * vs * length;
+        }
+        for (d, f) in input.iter().enumerate() {
+            if let Some(f) = f {
+                f.validate(&format!("absorbing[{group}].input[{d}]"))?;
+            }
+        }
+        Ok(AbsorbingBoundary { group: group.to_string(), elements: order, dashpot, input })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -90,5 +138,23 @@ mod tests {
         assert_eq!(f.at(2.0), 0.0);
         assert_eq!(f.at(9.0), -2.0);
         assert!(TimeFunction::Table { time: vec![0.0, 0.0], value: vec![1.0, 1.0] }.validate("bc").is_err());
+    }
+
+    #[test]
+    fn lysmer_dashpots_are_impedance_times_tributary_length() {
+        let mut m = crate::model::Model::new(vec![crate::material::test_material()]);
+        for k in 0..4 {
+            m.elements.push([0.1 * k as f64, 0.0], 0.05, 0.01, 0, 0, 2000.0, 1.0);
+        }
+        let b = AbsorbingBoundary::lysmer(&m, "base", vec![3, 1, 0, 2], 1, [None, None]).unwrap();
+        let mat = crate::material::test_material();
+        let vs = (mat.shear_modulus() / mat.density).sqrt();
+        let vp = mat.p_wave_speed(crate::material::Plane::Strain);
+        // Sorted along x; end elements reach out by their radius: lengths 0.1, 0.1, 0.1, 0.1.
+        assert_eq!(b.elements, vec![0, 1, 2, 3]);
+        for c in &b.dashpot {
+            assert!((c[0] - 2000.0 * vs * 0.1).abs() < 1e-9 * c[0]);
+            assert!((c[1] - 2000.0 * vp * 0.1).abs() < 1e-9 * c[1]);
+        }
     }
 }

@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
+use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription, TimeFunction};
 use crate::error::{Error, Result};
 use crate::geom::Wall;
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
@@ -33,6 +33,10 @@ pub struct CaseFile {
     pub links: Option<LinksSpec>,
     #[serde(default)]
     pub bc: Vec<BcSpec>,
+    #[serde(default)]
+    pub absorbing: Vec<AbsorbingSpec>,
+    #[serde(default)]
+    pub tie: Vec<TieSpec>,
     #[serde(default)]
     pub time: TimeSpec,
     pub stage: Vec<StageSpec>,
@@ -263,6 +267,48 @@ pub struct BcSpec {
     pub table: Option<TableSpec>,
 }
 
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum InputKind {
+    /// The velocity given is the free-surface (outcrop) motion, twice the incident wave.
+    Outcrop,
+    /// The velocity given is the upgoing incident wave.
+    Incident,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct AbsorbingSpec {
+    pub group: String,
+    /// Outward normal of the edge: "-z" (base), "+x", "-x" (sides).
+    pub normal: String,
+    /// Free-field velocity driving the boundary along x, as a table (m/s).
+    pub input_x: Option<TableSpec>,
+    pub input_z: Option<TableSpec>,
+    #[serde(default = "outcrop")]
+    pub input_kind: InputKind,
+}
+
+fn outcrop() -> InputKind {
+    InputKind::Outcrop
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TieSpec {
+    /// Two groups of equal size, paired by their reference height z.
+    pub a: String,
+    pub b: String,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RayleighSpec {
+    pub ratio: f64,
+    /// The two frequencies (Hz) at which the damping ratio is `ratio`.
+    pub frequencies: [f64; 2],
+}
+
 fn all_dofs() -> Vec<String> {
     vec!["x".into(), "z".into(), "rot".into()]
 }
@@ -298,10 +344,14 @@ pub struct StageSpec {
     pub mass_damping: f64,
     #[serde(default)]
     pub local_damping: f64,
+    /// Rayleigh damping C = αM + βK (replaces `mass_damping`).
+    pub rayleigh: Option<RayleighSpec>,
     #[serde(default = "yes")]
     pub gravity: bool,
     /// Names of the walls present in this stage; default all.
     pub walls: Option<Vec<String>>,
+    /// End the stage early once the unbalanced-force ratio falls below this value.
+    pub until_unbalanced: Option<f64>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -420,6 +470,7 @@ pub struct Stage {
     pub damping: Damping,
     pub gravity: bool,
     pub walls: Option<Vec<String>>,
+    pub until_unbalanced: Option<f64>,
 }
 
 /// A sensor: the mean of some elements' motion.
@@ -777,6 +828,46 @@ impl CaseFile {
             }
         };
 
+        let mut boundaries = Vec::new();
+        for (k, a) in self.absorbing.iter().enumerate() {
+            let at = format!("absorbing[{k}]");
+            let g = lookup(format!("{at}.group"), &a.group, &group_refs)?;
+            let axis = match a.normal.as_str() {
+                "-z" | "+z" => 1,
+                "-x" | "+x" => 0,
+                other => return Err(Error::input(format!("{at}.normal"), other, "one of \"-z\", \"+z\", \"-x\", \"+x\" (edges along x or z)")),
+            };
+            let factor = match a.input_kind {
+                InputKind::Outcrop => 1.0,
+                InputKind::Incident => 2.0,
+            };
+            let table = |t: &Option<TableSpec>| {
+                t.as_ref().map(|t| TimeFunction::Table { time: t.time.clone(), value: t.value.iter().map(|v| factor * v).collect() })
+            };
+            let elements = sim.model.groups.members[g].clone();
+            if let Some(&i) = elements.iter().find(|&&i| sim.model.elements.prescribed[i as usize] != 0) {
+                return Err(Error::input(format!("{at}.group"), &a.group, format!("element {i} also has prescribed motion; an absorbing edge must be free")));
+            }
+            boundaries.push(AbsorbingBoundary::lysmer(&sim.model, &a.group, elements, axis, [table(&a.input_x), table(&a.input_z)])?);
+        }
+        sim.set_absorbing(boundaries);
+        let mut ties = Vec::new();
+        for (k, t) in self.tie.iter().enumerate() {
+            let at = format!("tie[{k}]");
+            let by_height = |name: &str, field: &str| -> Result<Vec<u32>> {
+                let g = lookup(format!("{at}.{field}"), name, &group_refs)?;
+                let mut m = sim.model.groups.members[g].clone();
+                m.sort_by(|&p, &q| sim.model.elements.reference[p as usize][1].total_cmp(&sim.model.elements.reference[q as usize][1]));
+                Ok(m)
+            };
+            let (a, b) = (by_height(&t.a, "a")?, by_height(&t.b, "b")?);
+            if a.len() != b.len() {
+                return Err(Error::input(format!("{at}.b"), &t.b, format!("has {} elements, group {} has {}; tied groups pair element by element", b.len(), t.a, a.len())));
+            }
+            ties.extend(a.into_iter().zip(b).map(|(p, q)| [p, q]));
+        }
+        sim.set_ties(ties)?;
+
         if self.stage.is_empty() {
             return Err(Error::input("stage", "[]", "define at least one [[stage]]"));
         }
@@ -794,6 +885,34 @@ impl CaseFile {
             if !(s.mass_damping >= 0.0 && s.mass_damping.is_finite()) {
                 return Err(Error::input(format!("{at}.mass_damping"), s.mass_damping, "must be >= 0 (1/s)"));
             }
+            let mut damping = Damping { mass_proportional: s.mass_damping, local: s.local_damping, stiffness_proportional: 0.0 };
+            if let Some(r) = &s.rayleigh {
+                if s.mass_damping > 0.0 {
+                    return Err(Error::input(format!("{at}.rayleigh"), "with mass_damping", "give either rayleigh or mass_damping"));
+                }
+                if !(r.ratio > 0.0 && r.ratio < 1.0) {
+                    return Err(Error::input(format!("{at}.rayleigh.ratio"), r.ratio, "must be in (0, 1)"));
+                }
+                let [f1, f2] = r.frequencies;
+                if !(f1 > 0.0 && f2 > f1 && f2.is_finite()) {
+                    return Err(Error::input(format!("{at}.rayleigh.frequencies"), format!("[{f1}, {f2}]"), "need 0 < f1 < f2 (Hz)"));
+                }
+                damping = Damping { local: s.local_damping, ..Damping::rayleigh(r.ratio, f1, f2) };
+                let omega = 2.0 / critical.dt_critical;
+                let limit = damping.critical_step(omega);
+                if sim.dt > limit {
+                    return Err(Error::input(
+                        format!("{at}.rayleigh"),
+                        format!("β = {:.3e} s", damping.stiffness_proportional),
+                        format!("stiffness damping lowers the critical step to {limit:.4e} s, below dt = {:.4e} s; lower time.safety or time.dt", sim.dt),
+                    ));
+                }
+            }
+            if let Some(u) = s.until_unbalanced {
+                if !(u > 0.0 && u < 1.0) {
+                    return Err(Error::input(format!("{at}.until_unbalanced"), u, "must be in (0, 1)"));
+                }
+            }
             if !(0.0..1.0).contains(&s.local_damping) {
                 return Err(Error::input(format!("{at}.local_damping"), s.local_damping, "must be in [0, 1)"));
             }
@@ -802,13 +921,7 @@ impl CaseFile {
                     lookup(format!("{at}.walls"), w, &wall_names)?;
                 }
             }
-            stages.push(Stage {
-                name: s.name.clone(),
-                steps,
-                damping: Damping { mass_proportional: s.mass_damping, local: s.local_damping },
-                gravity: s.gravity,
-                walls: s.walls.clone(),
-            });
+            stages.push(Stage { name: s.name.clone(), steps, damping, gravity: s.gravity, walls: s.walls.clone(), until_unbalanced: s.until_unbalanced });
         }
 
         unique("sensor", self.sensor.iter().map(|s| s.name.as_str()))?;

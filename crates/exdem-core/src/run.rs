@@ -22,9 +22,9 @@ pub struct RunOptions {
 }
 
 const SENSOR_COLUMNS: [&str; 8] = ["time", "ux", "uz", "vx", "vz", "ax", "az", "rot"];
-const ENERGY_COLUMNS: [&str; 11] = [
-    "time", "stage", "kinetic", "gravity_potential", "elastic", "contact_dissipated", "damping_dissipated", "boundary_work", "balance_error",
-    "broken_tension", "broken_shear",
+const ENERGY_COLUMNS: [&str; 13] = [
+    "time", "stage", "kinetic", "gravity_potential", "elastic", "contact_dissipated", "damping_dissipated", "radiated", "boundary_work", "balance_error",
+    "broken_tension", "broken_shear", "unbalanced_ratio",
 ];
 
 fn io(path: &Path, e: std::io::Error) -> Error {
@@ -89,8 +89,8 @@ impl Histories {
         let en = sim.energy();
         self.energy
             .row(&[
-                sim.time, stage as f64, en.kinetic, en.gravity_potential, en.elastic, en.contact_dissipated, en.damping_dissipated, en.boundary_work,
-                en.balance() - origin, sim.broken[0] as f64, sim.broken[1] as f64,
+                sim.time, stage as f64, en.kinetic, en.gravity_potential, en.elastic, en.contact_dissipated, en.damping_dissipated, en.radiated,
+                en.boundary_work, en.balance() - origin, sim.broken[0] as f64, sim.broken[1] as f64, sim.unbalanced_ratio(),
             ])
             .map_err(|e| io(&out.join("energy.csv"), e))?;
         let e = &sim.model.elements;
@@ -115,7 +115,7 @@ fn energy_json(e: &Energy) -> serde_json::Value {
     json!({
         "kinetic": e.kinetic, "gravity_potential": e.gravity_potential, "elastic": e.elastic,
         "contact_dissipated": e.contact_dissipated, "damping_dissipated": e.damping_dissipated,
-        "boundary_work": e.boundary_work,
+        "radiated": e.radiated, "boundary_work": e.boundary_work,
     })
 }
 
@@ -209,7 +209,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     hist.write(p, 0, origin, out)?;
 
     'stages: for (k, stage) in p.stages.clone().iter().enumerate() {
-        let stage_started = Instant::now();
+        let (stage_started, stage_first_step) = (Instant::now(), p.sim.step);
         p.sim.damping = stage.damping;
         p.sim.gravity = if stage.gravity { p.gravity } else { [0.0, 0.0] };
         let walls = stage.walls.clone();
@@ -231,6 +231,12 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             if p.sim.step % p.frame_every == 0 {
                 frame_out(&p.sim, &mut frame)?;
             }
+            if let Some(target) = stage.until_unbalanced {
+                if s % 64 == 0 && p.sim.unbalanced_ratio() < target {
+                    bar.inc(s % 256);
+                    break;
+                }
+            }
             if s % 256 == 0 {
                 bar.inc(256);
                 if opts.progress && !bar_shown && started.elapsed().as_secs_f64() > 2.0 {
@@ -245,7 +251,8 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             }
         }
         stage_reports.push(json!({
-            "name": stage.name, "steps": stage.steps, "end_time": p.sim.time,
+            "name": stage.name, "steps": p.sim.step - stage_first_step, "end_time": p.sim.time,
+            "unbalanced_ratio": p.sim.unbalanced_ratio(),
             "wall_time_s": stage_started.elapsed().as_secs_f64(), "energy": energy_json(&p.sim.energy()),
         }));
         write_summary(&summary(p, &stage_reports, "running", None, frame))?;

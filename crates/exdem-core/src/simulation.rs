@@ -1,7 +1,7 @@
 //! The time-step pipeline: kick → drift → forces → kick (leapfrog in velocity-Verlet form,
 //! symplectic for translations and rotations), with prescribed motion, gravity and damping.
 
-use crate::boundary::{BoundaryCondition, Prescription};
+use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription};
 use crate::error::{Error, Result};
 use crate::geom::{add, scale, Vec2};
 use crate::laws::{Dofs, Interaction, LineSet, LinkFailure};
@@ -14,6 +14,23 @@ pub struct Damping {
     pub mass_proportional: f64,
     /// Local non-viscous κ (0 ≤ κ < 1): force −κ |F| sign(v) per degree of freedom, for quasi-static stages.
     pub local: f64,
+    /// Stiffness-proportional β (s): force −β K v (with α, Rayleigh damping C = αM + βK).
+    pub stiffness_proportional: f64,
+}
+
+impl Damping {
+    /// Rayleigh damping with the damping ratio `ratio` at the two frequencies f1, f2 (Hz):
+    /// α = 2ζ ω1 ω2 / (ω1 + ω2), β = 2ζ / (ω1 + ω2).
+    pub fn rayleigh(ratio: f64, f1: f64, f2: f64) -> Damping {
+        let (w1, w2) = (2.0 * std::f64::consts::PI * f1, 2.0 * std::f64::consts::PI * f2);
+        Damping { mass_proportional: 2.0 * ratio * w1 * w2 / (w1 + w2), local: 0.0, stiffness_proportional: 2.0 * ratio / (w1 + w2) }
+    }
+
+    /// The critical step of the damped scheme: (2/ω)(√(1+ξ²) − ξ) with ξ = βω/2.
+    pub fn critical_step(&self, omega_max: f64) -> f64 {
+        let xi = 0.5 * self.stiffness_proportional * omega_max;
+        2.0 / omega_max * ((1.0 + xi * xi).sqrt() - xi)
+    }
 }
 
 /// Energy terms of the whole model (J per model depth).
@@ -28,8 +45,10 @@ pub struct Energy {
     pub contact_dissipated: f64,
     /// Mass-proportional and local damping of the integrator.
     pub damping_dissipated: f64,
-    /// Work done on the model by prescribed motion and moving walls.
+    /// Work done on the model by prescribed motion, moving walls and absorbing-boundary input.
     pub boundary_work: f64,
+    /// Energy that left through absorbing boundaries.
+    pub radiated: f64,
 }
 
 impl Energy {
@@ -39,7 +58,7 @@ impl Energy {
     }
     /// Mechanical + dissipated − input: constant in time when the books balance.
     pub fn balance(&self) -> f64 {
-        self.mechanical() + self.contact_dissipated + self.damping_dissipated - self.boundary_work
+        self.mechanical() + self.contact_dissipated + self.damping_dissipated + self.radiated - self.boundary_work
     }
 }
 
@@ -63,6 +82,9 @@ pub struct Simulation {
     pub model: Model,
     pub laws: Vec<Box<dyn Interaction>>,
     pub conditions: Vec<BoundaryCondition>,
+    pub absorbing: Vec<AbsorbingBoundary>,
+    /// Pairs of elements whose dofs move together (tied side columns of a 1-D site response).
+    pub ties: Vec<[u32; 2]>,
     pub gravity: Vec2,
     pub damping: Damping,
     pub dt: f64,
@@ -74,6 +96,13 @@ pub struct Simulation {
     bc_of: Vec<[u16; 3]>,
     damping_dissipated: f64,
     boundary_work: f64,
+    radiated: f64,
+    /// −β K v of the last evaluation.
+    viscous: Dofs,
+    /// Per element and dof (x, z): the absorbing dashpot c and its free-field drive c v_ff(t).
+    absorb_c: Vec<[f64; 2]>,
+    absorb_drive: Vec<[f64; 2]>,
+    bc_values: Vec<(bool, f64)>,
     /// Work of the interaction forces on the elements, as the integrator applies them.
     interaction_work: f64,
     /// Elastic energy at the first force evaluation.
@@ -97,6 +126,8 @@ impl Simulation {
             model,
             laws,
             conditions,
+            absorbing: Vec::new(),
+            ties: Vec::new(),
             gravity,
             damping: Damping::default(),
             dt,
@@ -106,6 +137,11 @@ impl Simulation {
             bc_of: vec![[NO_BC; 3]; n],
             damping_dissipated: 0.0,
             boundary_work: 0.0,
+            radiated: 0.0,
+            viscous: Dofs::zeros(n),
+            absorb_c: vec![[0.0; 2]; n],
+            absorb_drive: vec![[0.0; 2]; n],
+            bc_values: Vec::new(),
             interaction_work: 0.0,
             elastic_origin: None,
             evaluated: false,
@@ -149,6 +185,58 @@ impl Simulation {
         self.apply_conditions()
     }
 
+    /// Install absorbing boundaries (replacing any before).
+    pub fn set_absorbing(&mut self, boundaries: Vec<AbsorbingBoundary>) {
+        self.absorb_c.fill([0.0; 2]);
+        for b in &boundaries {
+            for (&i, c) in b.elements.iter().zip(&b.dashpot) {
+                for d in 0..2 {
+                    self.absorb_c[i as usize][d] += c[d];
+                }
+            }
+        }
+        self.absorbing = boundaries;
+    }
+
+    /// Tie pairs of elements so that they move together; an element may be in one tie only.
+    pub fn set_ties(&mut self, ties: Vec<[u32; 2]>) -> Result<()> {
+        let mut seen = vec![false; self.model.elements.len()];
+        for (k, t) in ties.iter().enumerate() {
+            for &i in t {
+                if seen[i as usize] {
+                    return Err(Error::input(format!("tie[{k}]"), i, "an element can be in one tie only"));
+                }
+                seen[i as usize] = true;
+            }
+        }
+        self.ties = ties;
+        Ok(())
+    }
+
+    /// Σ|F + m g| over free dofs divided by Σ|m g| (or by Σ|F| without gravity): the
+    /// unbalanced-force ratio that measures how close a quasi-static stage is to equilibrium.
+    pub fn unbalanced_ratio(&self) -> f64 {
+        let e = &self.model.elements;
+        let (mut unbalanced, mut weight, mut internal) = (0.0, 0.0, 0.0);
+        for i in 0..e.len() {
+            for d in 0..2 {
+                if self.bc_of[i][d] != NO_BC {
+                    continue;
+                }
+                let (f, w) = (self.forces.translation[i][d], e.mass[i] * self.gravity[d]);
+                unbalanced += (f + w).abs();
+                weight += w.abs();
+                internal += f.abs();
+            }
+        }
+        let scale = if weight > 0.0 { weight } else { internal };
+        if scale > 0.0 {
+            unbalanced / scale
+        } else {
+            0.0
+        }
+    }
+
     /// Switch walls on or off by name (between stages).
     pub fn set_active_walls(&mut self, active: &dyn Fn(&str) -> bool) {
         for w in &mut self.model.walls {
@@ -169,7 +257,41 @@ impl Simulation {
         if self.elastic_origin.is_none() {
             self.elastic_origin = Some(self.laws.iter().map(|l| l.energy().elastic).sum());
         }
+        self.share_tied_forces();
+        self.viscous.fill_zero();
+        let beta = self.damping.stiffness_proportional;
+        if beta > 0.0 {
+            let e = &self.model.elements;
+            let v = Dofs { translation: e.velocity.clone(), rotation: e.angular_velocity.clone() };
+            for law in &self.laws {
+                law.add_damping_product(&self.model, &v, &mut self.viscous);
+            }
+            for f in self.viscous.translation.iter_mut() {
+                *f = [-beta * f[0], -beta * f[1]];
+            }
+            for m in self.viscous.rotation.iter_mut() {
+                *m *= -beta;
+            }
+        }
         self.evaluated = true;
+    }
+
+    /// Tied elements share their total force in proportion to their masses, so that with equal
+    /// velocities they keep equal accelerations.
+    fn share_tied_forces(&mut self) {
+        let e = &self.model.elements;
+        for &[a, b] in &self.ties {
+            let (a, b) = (a as usize, b as usize);
+            let (fa, fb) = (self.forces.translation[a], self.forces.translation[b]);
+            let (sa, sb) = (e.mass[a] / (e.mass[a] + e.mass[b]), e.mass[b] / (e.mass[a] + e.mass[b]));
+            let total = add(fa, fb);
+            self.forces.translation[a] = scale(total, sa);
+            self.forces.translation[b] = scale(total, sb);
+            let (ia, ib) = (e.inertia[a] / (e.inertia[a] + e.inertia[b]), e.inertia[b] / (e.inertia[a] + e.inertia[b]));
+            let moment = self.forces.rotation[a] + self.forces.rotation[b];
+            self.forces.rotation[a] = moment * ia;
+            self.forces.rotation[b] = moment * ib;
+        }
     }
 
     /// Fracture stage: laws report failed links, the model marks them broken, every law hears of
@@ -207,30 +329,37 @@ impl Simulation {
 
     /// Half a velocity update over `h` ending at time `t`.
     fn kick(&mut self, h: f64, t: f64) {
-        let values: Vec<(bool, f64)> = self
-            .conditions
-            .iter()
-            .map(|bc| match &bc.prescription {
+        self.bc_values.clear();
+        for bc in &self.conditions {
+            self.bc_values.push(match &bc.prescription {
                 Prescription::Fixed => (true, 0.0),
                 Prescription::Velocity(f) => (true, f.at(t)),
                 Prescription::Acceleration(f) => (false, f.at(t - 0.5 * h)),
-            })
-            .collect();
-        let Damping { mass_proportional: alpha, local: kappa } = self.damping;
+            });
+        }
+        // Free-field drive of absorbing boundaries at the middle of the half step.
+        for b in &self.absorbing {
+            for (&i, c) in b.elements.iter().zip(&b.dashpot) {
+                for d in 0..2 {
+                    self.absorb_drive[i as usize][d] = b.input[d].as_ref().map_or(0.0, |f| c[d] * f.at(t - 0.5 * h));
+                }
+            }
+        }
+        let Damping { mass_proportional: alpha, local: kappa, .. } = self.damping;
         let e = &mut self.model.elements;
         let g = self.gravity;
         for i in 0..e.len() {
             for d in 0..3 {
-                let (m, internal, weight, v) = if d < 2 {
-                    (e.mass[i], self.forces.translation[i][d], e.mass[i] * g[d], &mut e.velocity[i][d])
+                let (m, internal, weight, viscous, v) = if d < 2 {
+                    (e.mass[i], self.forces.translation[i][d], e.mass[i] * g[d], self.viscous.translation[i][d], &mut e.velocity[i][d])
                 } else {
-                    (e.inertia[i], self.forces.rotation[i], 0.0, &mut e.angular_velocity[i])
+                    (e.inertia[i], self.forces.rotation[i], 0.0, self.viscous.rotation[i], &mut e.angular_velocity[i])
                 };
                 let force = internal + weight;
                 let old = *v;
                 let c = self.bc_of[i][d];
                 if c != NO_BC {
-                    let (is_velocity, value) = values[c as usize];
+                    let (is_velocity, value) = self.bc_values[c as usize];
                     *v = if is_velocity { value } else { old + h * value };
                     // Work of the reaction that enforces the motion.
                     let reaction = m * (*v - old) / h - force;
@@ -238,10 +367,15 @@ impl Simulation {
                     self.interaction_work += internal * 0.5 * (old + *v) * h;
                     continue;
                 }
+                let (dashpot, drive) = if d < 2 { (self.absorb_c[i][d], self.absorb_drive[i][d]) } else { (0.0, 0.0) };
                 let local = -kappa * force.abs() * old.signum();
-                let new = (old * (1.0 - 0.5 * alpha * h) + h * (force + local) / m) / (1.0 + 0.5 * alpha * h);
+                // Mass damping and boundary dashpots are taken implicitly (stable for any α, c).
+                let damp = 0.5 * h * (alpha + dashpot / m);
+                let new = (old * (1.0 - damp) + h * (force + local + viscous + drive) / m) / (1.0 + damp);
                 let mean = 0.5 * (old + new);
-                self.damping_dissipated += (alpha * m * mean - local) * mean * h;
+                self.damping_dissipated += (alpha * m * mean - local - viscous) * mean * h;
+                self.radiated += dashpot * mean * mean * h;
+                self.boundary_work += drive * mean * h;
                 self.interaction_work += internal * mean * h;
                 *v = new;
             }
@@ -305,7 +439,12 @@ impl Simulation {
     /// Energy terms now.
     pub fn energy(&self) -> Energy {
         let e = &self.model.elements;
-        let mut out = Energy { damping_dissipated: self.damping_dissipated, boundary_work: self.boundary_work, ..Default::default() };
+        let mut out = Energy {
+            damping_dissipated: self.damping_dissipated,
+            boundary_work: self.boundary_work,
+            radiated: self.radiated,
+            ..Default::default()
+        };
         for i in 0..e.len() {
             let v = e.velocity[i];
             out.kinetic += 0.5 * e.mass[i] * (v[0] * v[0] + v[1] * v[1]) + 0.5 * e.inertia[i] * e.angular_velocity[i].powi(2);
@@ -411,5 +550,108 @@ impl Simulation {
             dt_critical: if omega > 0.0 { 2.0 / omega } else { f64::INFINITY },
             dt_cfl: d_min / vp,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::boundary::{AbsorbingBoundary, TimeFunction};
+    use crate::geom::Wall;
+    use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
+    use crate::material::test_material;
+
+    fn discs(centres: &[Vec2], r: f64) -> Model {
+        let mut m = Model::new(vec![test_material()]);
+        for &c in centres {
+            m.elements.push(c, r, std::f64::consts::PI * r * r, 0, 0, 2000.0, 1.0);
+        }
+        m
+    }
+
+    fn springs(m: &Model, kn: f64) -> Vec<Box<dyn Interaction>> {
+        vec![Box::new(ElementSprings::new(m, ElementSpringParams { normal_stiffness: Some(kn), shear_ratio: 0.0, skin: 0.01 }))]
+    }
+
+    #[test]
+    fn absorbing_dashpot_decays_velocity_exponentially_and_follows_its_drive() {
+        let model = discs(&[[0.0, 0.0]], 0.1);
+        let mass = model.elements.mass[0];
+        let mut sim = Simulation::new(model, vec![], vec![], [0.0, 0.0], 1e-6).unwrap();
+        let quiet = AbsorbingBoundary::lysmer(&sim.model, "base", vec![0], 1, [None, None]).unwrap();
+        let c = quiet.dashpot[0][1];
+        sim.set_absorbing(vec![quiet]);
+        sim.model.elements.velocity[0] = [0.0, 1.0];
+        let tau = mass / c;
+        let steps = (tau / sim.dt) as u64;
+        sim.run(steps).unwrap();
+        let exact = (-(steps as f64) * sim.dt / tau).exp();
+        assert!((sim.model.elements.velocity[0][1] - exact).abs() < 1e-6, "{} vs {exact}", sim.model.elements.velocity[0][1]);
+        // All kinetic energy that went missing left through the dashpot.
+        let e = sim.energy();
+        assert!((e.kinetic + e.radiated - 0.5 * mass).abs() < 1e-9 * mass);
+        // Driven by a free-field velocity, the element ends up moving with it.
+        let drive = AbsorbingBoundary::lysmer(&sim.model, "base", vec![0], 1, [Some(TimeFunction::Constant(0.3)), None]).unwrap();
+        sim.set_absorbing(vec![drive]);
+        sim.run(40 * (mass / c / sim.dt) as u64).unwrap();
+        assert!((sim.model.elements.velocity[0][0] - 0.3).abs() < 1e-6);
+    }
+
+    /// A disc resting on a floor under gravity rings at ω = √(k/m) about its static overlap.
+    fn ringing_disc(damping: Damping) -> (f64, f64) {
+        let (r, kn) = (0.05, 1e6);
+        let mut model = discs(&[[0.0, r]], r);
+        model.walls.push(Wall { name: "floor".into(), a: [-1.0, 0.0], b: [1.0, 0.0], material: 0, velocity: [0.0; 2], active: true });
+        let m = model.elements.mass[0];
+        let omega = (kn / m).sqrt();
+        model.elements.position[0][1] = r - m * 9.81 / kn - 1e-4;
+        let laws = springs(&model, kn);
+        let mut sim = Simulation::new(model, laws, vec![], [0.0, -9.81], 2e-3 / omega).unwrap();
+        sim.damping = damping;
+        let rest = r - m * 9.81 / kn;
+        // Successive peaks of the downward excursion give the logarithmic decrement.
+        let (mut peaks, mut prev, mut prev2) = (vec![], 0.0, 0.0);
+        for _ in 0..(12.0 * std::f64::consts::PI / omega / sim.dt) as usize {
+            sim.step().unwrap();
+            let x = rest - sim.model.elements.position[0][1];
+            if prev > prev2 && prev > x && prev > 0.0 {
+                peaks.push(prev);
+            }
+            (prev2, prev) = (prev, x);
+        }
+        let n = peaks.len() - 1;
+        let delta = (peaks[0] / peaks[n]).ln() / n as f64;
+        (delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt(), omega)
+    }
+
+    #[test]
+    fn rayleigh_damping_gives_its_damping_ratio() {
+        let (_, omega) = ringing_disc(Damping::default());
+        let f = omega / (2.0 * std::f64::consts::PI);
+        // ζ(ω) = α/2ω + βω/2 equals the target at both frequencies; at f itself when f1 < f < f2 it is lower.
+        for (f1, f2) in [(0.5 * f, 2.0 * f), (f, 3.0 * f)] {
+            let d = Damping::rayleigh(0.05, f1, f2);
+            let expected = d.mass_proportional / (2.0 * omega) + d.stiffness_proportional * omega / 2.0;
+            let (zeta, _) = ringing_disc(d);
+            assert!((zeta - expected).abs() < 0.02 * expected, "ζ = {zeta}, expected {expected}");
+        }
+        let (zeta0, _) = ringing_disc(Damping::default());
+        assert!(zeta0.abs() < 1e-4, "undamped ringing decays: ζ = {zeta0}");
+    }
+
+    #[test]
+    fn tied_elements_move_together() {
+        let (r, kn) = (0.05, 1e6);
+        let mut model = discs(&[[0.0, r], [1.0, 0.5]], r);
+        model.walls.push(Wall { name: "floor".into(), a: [-0.5, 0.0], b: [0.5, 0.0], material: 0, velocity: [0.0; 2], active: true });
+        let laws = springs(&model, kn);
+        let mut sim = Simulation::new(model, laws, vec![], [0.0, -9.81], 1e-5).unwrap();
+        sim.set_ties(vec![[0, 1]]).unwrap();
+        sim.run(2000).unwrap();
+        let (u0, u1) = (sim.model.elements.displacement(0), sim.model.elements.displacement(1));
+        assert!((u0[1] - u1[1]).abs() < 1e-12 && u0[1] < 0.0);
+        // The floor carries both: after settling the pair is held up, not in free fall.
+        assert!(u0[1] > -0.5 * 9.81 * sim.time * sim.time * 0.5);
+        assert!(sim.set_ties(vec![[0, 1], [1, 0]]).is_err());
     }
 }

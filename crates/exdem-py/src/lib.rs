@@ -193,7 +193,7 @@ impl Simulation {
         if !(mass_proportional >= 0.0 && mass_proportional.is_finite()) || !(0.0..1.0).contains(&local) {
             return Err(InputError::new_err(format!("damping = ({mass_proportional}, {local}): need α ≥ 0 and 0 ≤ κ < 1")));
         }
-        self.p.sim.damping = Damping { mass_proportional, local };
+        self.p.sim.damping = Damping { mass_proportional, local, ..Default::default() };
         Ok(())
     }
 
@@ -319,11 +319,16 @@ impl Simulation {
             ("contact_dissipated", e.contact_dissipated),
             ("damping_dissipated", e.damping_dissipated),
             ("boundary_work", e.boundary_work),
+            ("radiated", e.radiated),
             ("balance", e.balance()),
         ] {
             d.set_item(k, v)?;
         }
         Ok(d)
+    }
+    /// Σ|F + m g| / Σ|m g| over free dofs: how far from static equilibrium the model is.
+    fn unbalanced_ratio(&self) -> f64 {
+        self.p.sim.unbalanced_ratio()
     }
     /// Critical time step: ω_max by power iteration, 2/ω_max and the CFL estimate.
     fn critical_step<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

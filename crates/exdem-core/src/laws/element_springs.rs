@@ -170,6 +170,45 @@ impl ElementSprings {
             .collect();
         self.rebuild_incidence(e.len());
     }
+
+    /// y += K v over the tracked pairs; `touching_only` leaves out pairs that do not overlap now.
+    fn stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs, touching_only: bool) {
+        let e = &model.elements;
+        let mut pair = |i: usize, j: Option<usize>, normal: Vec2, kc: &PairConstants| {
+            let t = perp(normal);
+            let (uj, thj, rj) = match j {
+                Some(j) => (v.translation[j], v.rotation[j], e.radius[j]),
+                None => ([0.0; 2], 0.0, 0.0),
+            };
+            let du = sub(uj, v.translation[i]);
+            let sn = dot(du, normal);
+            let ks = if kc.mu > 0.0 || kc.cohesion > 0.0 { kc.ks } else { 0.0 };
+            let st = dot(du, t) - e.radius[i] * v.rotation[i] - rj * thj;
+            let g = add(scale(normal, kc.kn * sn), scale(t, ks * st));
+            y.translation[i] = sub(y.translation[i], g);
+            y.rotation[i] -= ks * st * e.radius[i];
+            if let Some(j) = j {
+                y.translation[j] = add(y.translation[j], g);
+                y.rotation[j] -= ks * st * rj;
+            }
+        };
+        for &[i, j] in &self.list.pairs {
+            let (i, j) = (i as usize, j as usize);
+            let d = sub(e.position[j], e.position[i]);
+            let dist = norm(d);
+            if dist > 0.0 && (!touching_only || dist < e.radius[i] + e.radius[j]) {
+                pair(i, Some(j), scale(d, 1.0 / dist), &self.constants(e.material[i] as usize, e.material[j] as usize));
+            }
+        }
+        for &[w, i] in &self.list.wall_pairs {
+            let (wall, i) = (&model.walls[w as usize], i as usize);
+            let d = sub(wall.closest_point(e.position[i]), e.position[i]);
+            let dist = norm(d);
+            if wall.active && dist > 0.0 && (!touching_only || dist < e.radius[i]) {
+                pair(i, None, scale(d, 1.0 / dist), &self.constants(e.material[i] as usize, wall.material));
+            }
+        }
+    }
 }
 
 /// One contact: the other body seen from element i. For a wall, `r_j = 0`, `omega_j = 0`, `v_j` its velocity.
@@ -301,41 +340,11 @@ impl Interaction for ElementSprings {
     }
 
     fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {
-        let e = &model.elements;
-        let mut pair = |i: usize, j: Option<usize>, normal: Vec2, kc: &PairConstants| {
-            let t = perp(normal);
-            let (uj, thj, rj) = match j {
-                Some(j) => (v.translation[j], v.rotation[j], e.radius[j]),
-                None => ([0.0; 2], 0.0, 0.0),
-            };
-            let du = sub(uj, v.translation[i]);
-            let sn = dot(du, normal);
-            let ks = if kc.mu > 0.0 || kc.cohesion > 0.0 { kc.ks } else { 0.0 };
-            let st = dot(du, t) - e.radius[i] * v.rotation[i] - rj * thj;
-            let g = add(scale(normal, kc.kn * sn), scale(t, ks * st));
-            y.translation[i] = sub(y.translation[i], g);
-            y.rotation[i] -= ks * st * e.radius[i];
-            if let Some(j) = j {
-                y.translation[j] = add(y.translation[j], g);
-                y.rotation[j] -= ks * st * rj;
-            }
-        };
-        for &[i, j] in &self.list.pairs {
-            let (i, j) = (i as usize, j as usize);
-            let d = sub(e.position[j], e.position[i]);
-            let dist = norm(d);
-            if dist > 0.0 {
-                pair(i, Some(j), scale(d, 1.0 / dist), &self.constants(e.material[i] as usize, e.material[j] as usize));
-            }
-        }
-        for &[w, i] in &self.list.wall_pairs {
-            let (wall, i) = (&model.walls[w as usize], i as usize);
-            let d = sub(wall.closest_point(e.position[i]), e.position[i]);
-            let dist = norm(d);
-            if wall.active && dist > 0.0 {
-                pair(i, None, scale(d, 1.0 / dist), &self.constants(e.material[i] as usize, wall.material));
-            }
-        }
+        self.stiffness_product(model, v, y, false);
+    }
+
+    fn add_damping_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {
+        self.stiffness_product(model, v, y, true);
     }
 
     fn max_pair_stiffness(&self, _model: &Model) -> f64 {

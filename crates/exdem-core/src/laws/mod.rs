@@ -59,6 +59,11 @@ pub trait Interaction: Send {
     fn energy(&self) -> LawEnergy;
     /// y += K v with K the stiffness linearised about the current state.
     fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs);
+    /// y += K v for stiffness-proportional damping: like `add_stiffness_product`, but only for
+    /// interactions that are active now (a contact law must leave out pairs not in contact).
+    fn add_damping_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {
+        self.add_stiffness_product(model, v, y);
+    }
     /// The stiffest spring a single pair can have (N/m): bounds the time step before any contact exists.
     fn max_pair_stiffness(&self, model: &Model) -> f64;
     /// Append the lines this law draws (contacts, links).

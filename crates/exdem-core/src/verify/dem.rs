@@ -144,7 +144,7 @@ fn slides(angle: f64, friction_angle: f64) -> Result<bool> {
     let hold = BoundaryCondition { group: "disc".into(), elements: vec![0], dofs: dof::ROT, prescription: Prescription::Fixed };
     let dt = 0.05 * (m / KN).sqrt();
     let mut sim = Simulation::new(model, laws, vec![hold], [g * s, -g * c], dt)?;
-    sim.damping = Damping { mass_proportional: 0.0, local: 0.7 };
+    sim.damping = Damping { local: 0.7, ..Default::default() };
     let steps = (0.5 / dt) as u64;
     sim.run(steps)?;
     let settled = sim.model.elements.position[0][0];
