@@ -473,11 +473,31 @@ pub struct Stage {
     pub until_unbalanced: Option<f64>,
 }
 
-/// A sensor: the mean of some elements' motion.
+/// A sensor: a weighted mean of some elements' motion and fields.
 #[derive(Clone, Debug)]
 pub struct Sensor {
     pub name: String,
     pub elements: Vec<u32>,
+    /// Weights summing to 1.
+    pub weights: Vec<f64>,
+}
+
+/// Inverse-distance weights (1/d²) of the three elements nearest to `p` at their reference
+/// positions; an element at the point itself takes all the weight.
+fn point_weights(e: &crate::model::Elements, p: [f64; 2]) -> (Vec<u32>, Vec<f64>) {
+    let d2 = |i: usize| (e.reference[i][0] - p[0]).powi(2) + (e.reference[i][1] - p[1]).powi(2);
+    let mut order: Vec<u32> = (0..e.len() as u32).collect();
+    let k = order.len().min(3);
+    order.select_nth_unstable_by(k - 1, |&a, &b| d2(a as usize).total_cmp(&d2(b as usize)));
+    let mut near: Vec<u32> = order[..k].to_vec();
+    near.sort_by(|&a, &b| d2(a as usize).total_cmp(&d2(b as usize)));
+    let closest = d2(near[0] as usize);
+    if closest <= 1e-12 * e.radius[near[0] as usize].powi(2) {
+        return (vec![near[0]], vec![1.0]);
+    }
+    let w: Vec<f64> = near.iter().map(|&i| 1.0 / d2(i as usize)).collect();
+    let total: f64 = w.iter().sum();
+    (near, w.into_iter().map(|x| x / total).collect())
 }
 
 /// Everything a run needs, built and checked from a case file.
@@ -928,17 +948,19 @@ impl CaseFile {
         let mut sensors = Vec::new();
         for s in &self.sensor {
             let at = format!("sensor[{}]", s.name);
-            let elements = match (&s.group, s.point) {
-                (Some(g), None) => sim.model.groups.members[lookup(format!("{at}.group"), g, &group_refs)?].clone(),
+            let (elements, weights) = match (&s.group, s.point) {
+                (Some(g), None) => {
+                    let members = sim.model.groups.members[lookup(format!("{at}.group"), g, &group_refs)?].clone();
+                    let w = vec![1.0 / members.len() as f64; members.len()];
+                    (members, w)
+                }
                 (None, Some(p)) => {
                     finite_all(&format!("{at}.point"), &p)?;
-                    let e = &sim.model.elements;
-                    let d2 = |i: usize| (e.position[i][0] - p[0]).powi(2) + (e.position[i][1] - p[1]).powi(2);
-                    vec![(0..e.len()).min_by(|&a, &b| d2(a).total_cmp(&d2(b))).unwrap() as u32]
+                    point_weights(&sim.model.elements, p)
                 }
                 _ => return Err(Error::input(format!("{at}.group"), "(missing)", "give exactly one of group or point")),
             };
-            sensors.push(Sensor { name: s.name.clone(), elements });
+            sensors.push(Sensor { name: s.name.clone(), elements, weights });
         }
 
         let total_steps: u64 = stages.iter().map(|s| s.steps).sum();
@@ -1027,5 +1049,20 @@ duration = 0.01
             assert!(msg.starts_with(field), "{field}: {msg}");
             assert_eq!(msg.lines().count(), 1, "{msg}");
         }
+    }
+
+    #[test]
+    fn point_sensors_weight_the_nearest_elements_by_inverse_distance() {
+        let mut e = crate::model::Elements::default();
+        for c in [[0.0, 0.0], [2.0, 0.0], [1.0, 3f64.sqrt()], [5.0, 5.0]] {
+            e.push(c, 1.0, 1.0, 0, 0, 1.0, 1.0);
+        }
+        let (members, w) = point_weights(&e, [1.0, 3f64.sqrt() / 3.0]);
+        assert_eq!(members.len(), 3);
+        assert!(!members.contains(&3));
+        for x in w {
+            assert!((x - 1.0 / 3.0).abs() < 1e-12);
+        }
+        assert_eq!(point_weights(&e, [2.0, 0.0]), (vec![1], vec![1.0]));
     }
 }

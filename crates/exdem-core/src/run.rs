@@ -94,15 +94,17 @@ impl Histories {
             ])
             .map_err(|e| io(&out.join("energy.csv"), e))?;
         let e = &sim.model.elements;
+        let fields = if p.sensors.is_empty() { Vec::new() } else { sim.element_fields() };
         for (k, s) in p.sensors.iter().enumerate() {
-            let n = s.elements.len() as f64;
-            let mut row = [sim.time, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-            for (m, &i) in s.elements.iter().enumerate() {
+            let mut row = vec![0.0; SENSOR_COLUMNS.len() + fields.len()];
+            row[0] = sim.time;
+            for (m, (&i, &w)) in s.elements.iter().zip(&s.weights).enumerate() {
                 let i = i as usize;
                 let (u, v) = (e.displacement(i), e.velocity[i]);
                 let a = sub(v, self.before[k].get(m).copied().unwrap_or(v));
-                for (slot, value) in row[1..].iter_mut().zip([u[0], u[1], v[0], v[1], a[0] / sim.dt, a[1] / sim.dt, e.rotation[i]]) {
-                    *slot += value / n;
+                let motion = [u[0], u[1], v[0], v[1], a[0] / sim.dt, a[1] / sim.dt, e.rotation[i]];
+                for (slot, value) in row[1..].iter_mut().zip(motion.into_iter().chain(fields.iter().map(|(_, f)| f[i]))) {
+                    *slot += w * value;
                 }
             }
             self.sensors[k].row(&row).map_err(|err| io(&out.join(format!("sensor_{}.csv", s.name)), err))?;
@@ -142,9 +144,12 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     let mut pvd = PvdSeries::new(&out.join("elements.pvd"));
     let energy = CsvHistory::create(&out.join("energy.csv"), &ENERGY_COLUMNS).map_err(|e| io(&out.join("energy.csv"), e))?;
     let mut sensors = Vec::new();
+    // Sensors record the motion and every per-element field the laws provide (strain, stress, …).
+    let field_names: Vec<String> = p.sim.element_fields().into_iter().map(|(n, _)| n).collect();
+    let columns: Vec<&str> = SENSOR_COLUMNS.iter().copied().chain(field_names.iter().map(|n| n.as_str())).collect();
     for s in &p.sensors {
         let path = out.join(format!("sensor_{}.csv", s.name));
-        sensors.push(CsvHistory::create(&path, &SENSOR_COLUMNS).map_err(|e| io(&path, e))?);
+        sensors.push(CsvHistory::create(&path, &columns).map_err(|e| io(&path, e))?);
     }
     let mut hist = Histories { energy, sensors, before: vec![Vec::new(); p.sensors.len()] };
     let total: u64 = p.stages.iter().map(|s| s.steps).sum();
