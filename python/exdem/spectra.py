@@ -1,0 +1,165 @@
+"""Response spectra, Fourier amplitude spectra, Konno–Ohmachi smoothing and transfer functions.
+
+Response spectra: a linear single-degree-of-freedom oscillator of natural period T and damping
+ratio ζ under the ground acceleration a_g(t),
+
+    ü + 2ζω u̇ + ω² u = −a_g(t),    ω = 2π/T,
+
+is integrated with the exact recurrence for a ground acceleration that is linear between samples
+(Nigam & Jennings 1969): over one step h the state z = (u, u̇) obeys
+
+    z_{n+1} = Φ z_n + Γ₀ a_n + Γ₁ a_{n+1},
+
+with Φ = e^{Fh}, F = [[0, 1], [−ω², −2ζω]]. Φ, Γ₀ and Γ₁ are read off the exponential of the
+4×4 augmented matrix (state, constant input, ramp input), which is the Nigam–Jennings closed form
+evaluated without transcribing it, and holds for any ζ (also ζ ≥ 1) and any ωh. The recurrence
+is exact for piecewise-linear excitation, so no sub-stepping is needed at short periods: its only
+approximation is the piecewise-linear reading of the record, and the peaks are taken at the
+samples. The oscillator starts at rest at the first sample (z₀ = 0).
+
+Reported per period: SD = max|u|, PSV = ω SD, PSA = ω² SD, and SA = max|ü + a_g| (the true
+absolute acceleration, ω² u + 2ζω u̇ in magnitude).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.signal import lfilter
+
+DEFAULT_PERIODS = np.geomspace(0.02, 5.0, 100)
+
+
+def _check_record(acceleration, dt) -> np.ndarray:
+    a = np.asarray(acceleration, dtype=float)
+    if a.ndim != 1 or a.size < 2:
+        raise ValueError(f"acceleration must be a 1-D array of at least 2 samples, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError("acceleration contains NaN or infinite values")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt}: the time step must be positive")
+    return a
+
+
+def sdof_recurrence(period: float, damping: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Φ, Γ₀, Γ₁) of the exact step z_{n+1} = Φ z_n + Γ₀ a_n + Γ₁ a_{n+1} (z = (u, u̇))."""
+    if not (period > 0 and np.isfinite(period)):
+        raise ValueError(f"period = {period}: must be positive")
+    if not (damping >= 0 and np.isfinite(damping)):
+        raise ValueError(f"damping = {damping}: must be zero or positive")
+    w = 2 * np.pi / period
+    # Augmented state (u, u̇, g, r): g is the ground acceleration over the step, ġ = r/h with r
+    # its increment a_{n+1} − a_n held constant, so g(t) = a_n + r t/h.
+    aug = np.zeros((4, 4))
+    aug[0, 1] = 1.0
+    aug[1, 0] = -w * w
+    aug[1, 1] = -2 * damping * w
+    aug[1, 2] = -1.0
+    aug[2, 3] = 1.0 / dt
+    ex = expm(aug * dt)
+    phi = ex[:2, :2]
+    g_const = ex[:2, 2]  # response to a_g ≡ 1 over the step
+    g_ramp = ex[:2, 3]  # response to a_g = t/h over the step
+    return phi, g_const - g_ramp, g_ramp
+
+
+def sdof_response(acceleration, dt: float, period: float, damping: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Relative displacement u and velocity u̇ of the oscillator at every sample (u₀ = u̇₀ = 0)."""
+    a = _check_record(acceleration, dt)
+    phi, g0, g1 = sdof_recurrence(period, damping, dt)
+    # The state recurrence as two second-order IIR filters (one per input sample of the step),
+    # evaluated by lfilter: w_n = z_{n+1} = Φ w_{n−1} + Γ₀ a_n + Γ₁ a_{n+1}, from rest.
+    den = [1.0, -np.trace(phi), np.linalg.det(phi)]
+    adj = np.array([[-phi[1, 1], phi[0, 1]], [phi[1, 0], -phi[0, 0]]])  # z⁻¹ terms of adj(I − Φz⁻¹)
+    u = np.zeros_like(a)
+    v = np.zeros_like(a)
+    for row, out in ((0, u), (1, v)):
+        resp = np.zeros(a.size - 1)
+        for g, x in ((g0, a[:-1]), (g1, a[1:])):
+            resp += lfilter([g[row], adj[row] @ g], den, x)
+        out[1:] = resp
+    return u, v
+
+
+@dataclass(frozen=True)
+class ResponseSpectrum:
+    """Peak oscillator responses: periods (s); sd (m), psv (m/s), psa and sa (m/s²)."""
+
+    periods: np.ndarray
+    damping: float
+    sd: np.ndarray
+    psv: np.ndarray
+    psa: np.ndarray
+    sa: np.ndarray
+
+
+def response_spectrum(acceleration, dt: float, periods=DEFAULT_PERIODS, damping: float = 0.05) -> ResponseSpectrum:
+    """5 %-damped (by default) response spectrum of a ground acceleration record (m/s²)."""
+    a = _check_record(acceleration, dt)
+    periods = np.atleast_1d(np.asarray(periods, dtype=float))
+    sd, sa = np.empty(periods.size), np.empty(periods.size)
+    for k, t in enumerate(periods):
+        u, v = sdof_response(a, dt, t, damping)
+        w = 2 * np.pi / t
+        sd[k] = np.max(np.abs(u))
+        sa[k] = np.max(np.abs(w * w * u + 2 * damping * w * v))
+    w = 2 * np.pi / periods
+    return ResponseSpectrum(periods, damping, sd, w * sd, w * w * sd, sa)
+
+
+def fourier_amplitude(acceleration, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided Fourier amplitude spectrum |X(f)| = |Σ a_n e^{−2πi f n dt}| dt (m/s for m/s²).
+
+    Frequencies are k/(N dt), k = 0 … N/2 (no padding, no taper).
+    """
+    a = _check_record(acceleration, dt)
+    return np.fft.rfftfreq(a.size, dt), np.abs(np.fft.rfft(a)) * dt
+
+
+def konno_ohmachi(freq, amplitude, b: float = 40.0, centre=None) -> np.ndarray:
+    """Konno–Ohmachi (1998) smoothing of a spectrum, evaluated at ``centre`` (default: ``freq``).
+
+    Window W(f, f_c) = [sin(b log₁₀(f/f_c)) / (b log₁₀(f/f_c))]⁴, W(f_c, f_c) = 1, W(0, ·) = 0;
+    the smoothed value is Σ W A / Σ W over all frequencies (the full window, not truncated).
+    A centre frequency of zero keeps the amplitude at zero frequency.
+    """
+    f = np.asarray(freq, dtype=float)
+    amp = np.asarray(amplitude, dtype=float)
+    if f.shape != amp.shape or f.ndim != 1:
+        raise ValueError(f"freq and amplitude must be 1-D arrays of one length, got {f.shape} and {amp.shape}")
+    if not b > 0:
+        raise ValueError(f"b = {b}: the Konno–Ohmachi bandwidth coefficient must be positive")
+    fc = f if centre is None else np.atleast_1d(np.asarray(centre, dtype=float))
+    out = np.empty(fc.size)
+    positive = f > 0
+    fp, ap = f[positive], amp[positive]
+    chunk = max(1, 2_000_000 // max(fp.size, 1))
+    for start in range(0, fc.size, chunk):
+        c = fc[start : start + chunk, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = b * np.log10(fp[None, :] / c)
+            w = np.where(x == 0, 1.0, (np.sin(x) / x) ** 4)
+        w[~np.isfinite(w)] = 0.0
+        total = w.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[start : start + chunk] = (w @ ap) / total
+    zero = fc == 0
+    if np.any(zero):
+        out[zero] = amp[f == 0][0] if np.any(f == 0) else 0.0
+    return out
+
+
+def transfer_function(surface, base, dt: float, b: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
+    """Surface/base transfer function: the ratio of the Konno–Ohmachi-smoothed Fourier amplitude
+    spectra of two acceleration records of one length and step, |S|_KO / |B|_KO, at the FFT
+    frequencies (zero frequency left out)."""
+    s = _check_record(surface, dt)
+    r = _check_record(base, dt)
+    if s.size != r.size:
+        raise ValueError(f"surface and base records differ in length ({s.size} and {r.size} samples)")
+    f, fs = fourier_amplitude(s, dt)
+    _, fb = fourier_amplitude(r, dt)
+    f, fs, fb = f[1:], fs[1:], fb[1:]
+    return f, konno_ohmachi(f, fs, b) / konno_ohmachi(f, fb, b)
