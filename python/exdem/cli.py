@@ -1,4 +1,4 @@
-"""The ``exdem`` command: run, check and verify cases."""
+"""The ``exdem`` command: run, check and verify cases; post-process a run's sensors."""
 
 from __future__ import annotations
 
@@ -56,6 +56,17 @@ def _cmd_verify(args) -> int:
     return 0 if all(r["passed"] for r in results) else 1
 
 
+def _cmd_post(args) -> int:
+    from .post import post
+
+    written = post(args.dir, out=args.out, start=args.start, fmax=args.fmax, b=args.b, figures=not args.no_figures)
+    folder = written[0].parent
+    print(f"{len(written)} files in {folder}:")
+    for p in written:
+        print(f"  {p.name}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="exdem", description="2-D Extended Distinct Element Method")
     parser.add_argument("--version", action="version", version=f"exdem {__version__}")
@@ -71,6 +82,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("ids", nargs="*", help="case ids or prefixes (default: all)")
     p.add_argument("--json", action="store_true", help="one JSON object per case per line")
     p.set_defaults(func=_cmd_verify)
+    p = sub.add_parser("post", help="response spectra, Fourier spectra and surface/base transfer function of a run's sensors")
+    p.add_argument("dir", type=Path, help="run output folder (with sensor_*.csv)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: DIR/post)")
+    p.add_argument("--start", type=float, default=0.0, help="drop history rows before this time, s (e.g. a gravity stage)")
+    p.add_argument("--fmax", type=float, default=50.0, help="highest frequency of the Fourier spectra, Hz (default 50)")
+    p.add_argument("--b", type=float, default=40.0, help="Konno–Ohmachi bandwidth coefficient (default 40)")
+    p.add_argument("--no-figures", action="store_true", help="write CSV only")
+    p.set_defaults(func=_cmd_post)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

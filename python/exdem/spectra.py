@@ -151,15 +151,16 @@ def konno_ohmachi(freq, amplitude, b: float = 40.0, centre=None) -> np.ndarray:
     return out
 
 
-def transfer_function(surface, base, dt: float, b: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
+def transfer_function(surface, base, dt: float, b: float = 40.0, centre=None) -> tuple[np.ndarray, np.ndarray]:
     """Surface/base transfer function: the ratio of the Konno–Ohmachi-smoothed Fourier amplitude
-    spectra of two acceleration records of one length and step, |S|_KO / |B|_KO, at the FFT
-    frequencies (zero frequency left out)."""
+    spectra of two acceleration records of one length and step, |S|_KO / |B|_KO (each spectrum
+    smoothed first, then divided), at ``centre`` frequencies (default: the FFT frequencies but
+    zero)."""
     s = _check_record(surface, dt)
     r = _check_record(base, dt)
     if s.size != r.size:
         raise ValueError(f"surface and base records differ in length ({s.size} and {r.size} samples)")
     f, fs = fourier_amplitude(s, dt)
     _, fb = fourier_amplitude(r, dt)
-    f, fs, fb = f[1:], fs[1:], fb[1:]
-    return f, konno_ohmachi(f, fs, b) / konno_ohmachi(f, fb, b)
+    fc = f[1:] if centre is None else np.atleast_1d(np.asarray(centre, dtype=float))
+    return fc, konno_ohmachi(f, fs, b, fc) / konno_ohmachi(f, fb, b, fc)
