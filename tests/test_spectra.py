@@ -123,3 +123,22 @@ def test_bad_input_is_an_error():
         spectra.response_spectrum(np.array([0.0, np.nan, 1.0]), 0.01)
     with pytest.raises(ValueError, match="dt"):
         spectra.fourier_amplitude(np.ones(10), -1.0)
+
+
+def test_recurrence_matrices_match_scipy_expm():
+    """The oscillator's augmented exponential by expm_small against scipy's expm, compared in
+    coordinates (u, u̇/ω) so both rows are of one size."""
+    from scipy.linalg import expm
+
+    for dt in (0.001, 0.02):
+        for zeta in (0.0, 0.05, 1.0, 2.0):
+            periods = np.geomspace(0.005, 20, 8)
+            phi, g0, g1 = spectra.sdof_recurrence(periods, zeta, dt)
+            for k, t in enumerate(periods):
+                w = 2 * np.pi / t
+                m = np.array([[0, 1, 0, 0], [-w * w, -2 * zeta * w, -1, 0], [0, 0, 0, 1 / dt], [0, 0, 0, 0]]) * dt
+                e = expm(m)
+                s = np.diag([1.0, 1.0 / w])
+                ours = np.column_stack([s @ phi[k] @ np.linalg.inv(s), s @ g0[k] * w * w, s @ g1[k] * w * w])
+                ref = np.column_stack([s @ e[:2, :2] @ np.linalg.inv(s), s @ (e[:2, 2] - e[:2, 3]) * w * w, s @ e[:2, 3] * w * w])
+                assert np.max(np.abs(ours - ref)) <= 1e-11 * max(1.0, np.abs(ref).max()), (dt, zeta, t)

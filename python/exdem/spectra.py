@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import lfilter
 
 DEFAULT_PERIODS = np.geomspace(0.02, 5.0, 100)
@@ -43,44 +42,73 @@ def _check_record(acceleration, dt) -> np.ndarray:
     return a
 
 
-def sdof_recurrence(period: float, damping: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Φ, Γ₀, Γ₁) of the exact step z_{n+1} = Φ z_n + Γ₀ a_n + Γ₁ a_{n+1} (z = (u, u̇))."""
-    if not (period > 0 and np.isfinite(period)):
-        raise ValueError(f"period = {period}: must be positive")
+def _check_periods(periods) -> np.ndarray:
+    periods = np.atleast_1d(np.asarray(periods, dtype=float))
+    bad = ~((periods > 0) & np.isfinite(periods))
+    if np.any(bad):
+        raise ValueError(f"period = {periods[bad][0]}: oscillator periods must be positive")
+    return periods
+
+
+def expm_small(m: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a stack of small matrices (n, k, k): scaling and squaring with a
+    degree-16 Taylor polynomial (truncation < 1e-25 after scaling to norm ≤ 1/4). Written with
+    einsum rather than scipy's expm, whose BLAS calls stall for seconds on a loaded machine
+    with threaded BLAS."""
+    m = np.asarray(m, dtype=float)
+    norm = np.max(np.sum(np.abs(m), axis=-1), axis=-1)
+    squarings = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
+    a = m / (2.0 ** squarings)[:, None, None]
+    eye = np.broadcast_to(np.eye(m.shape[-1]), m.shape)
+    e = eye.copy()
+    for k in range(16, 0, -1):
+        e = eye + np.einsum("nij,njk->nik", a, e) / k
+    for step in range(int(squarings.max(initial=0))):
+        more = squarings > step
+        e[more] = np.einsum("nij,njk->nik", e[more], e[more])
+    return e
+
+
+def sdof_recurrence(periods, damping: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Φ, Γ₀, Γ₁) of the exact step z_{n+1} = Φ z_n + Γ₀ a_n + Γ₁ a_{n+1} (z = (u, u̇)), one per
+    period: shapes (n, 2, 2), (n, 2), (n, 2)."""
+    periods = _check_periods(periods)
     if not (damping >= 0 and np.isfinite(damping)):
         raise ValueError(f"damping = {damping}: must be zero or positive")
-    w = 2 * np.pi / period
+    w = 2 * np.pi / periods
     # Augmented state (u, u̇, g, r): g is the ground acceleration over the step, ġ = r/h with r
     # its increment a_{n+1} − a_n held constant, so g(t) = a_n + r t/h.
-    aug = np.zeros((4, 4))
-    aug[0, 1] = 1.0
-    aug[1, 0] = -w * w
-    aug[1, 1] = -2 * damping * w
-    aug[1, 2] = -1.0
-    aug[2, 3] = 1.0 / dt
-    ex = expm(aug * dt)
-    phi = ex[:2, :2]
-    g_const = ex[:2, 2]  # response to a_g ≡ 1 over the step
-    g_ramp = ex[:2, 3]  # response to a_g = t/h over the step
+    aug = np.zeros((periods.size, 4, 4))
+    aug[:, 0, 1] = 1.0
+    aug[:, 1, 0] = -w * w
+    aug[:, 1, 1] = -2 * damping * w
+    aug[:, 1, 2] = -1.0
+    aug[:, 2, 3] = 1.0 / dt
+    ex = expm_small(aug * dt)
+    phi = ex[:, :2, :2]
+    g_const = ex[:, :2, 2]  # response to a_g ≡ 1 over the step
+    g_ramp = ex[:, :2, 3]  # response to a_g = t/h over the step
     return phi, g_const - g_ramp, g_ramp
+
+
+def _responses(a: np.ndarray, dt: float, periods, damping: float):
+    """Yield (u, u̇) at every sample for each period (from rest)."""
+    phis, g0s, g1s = sdof_recurrence(periods, damping, dt)
+    for phi, g0, g1 in zip(phis, g0s, g1s):
+        # The state recurrence as second-order IIR filters (one per input sample of the step),
+        # run by lfilter: w_n = z_{n+1} = Φ w_{n−1} + Γ₀ a_n + Γ₁ a_{n+1}, w_{−1} = 0.
+        den = [1.0, -np.trace(phi), np.linalg.det(phi)]
+        adj = np.array([[-phi[1, 1], phi[0, 1]], [phi[1, 0], -phi[0, 0]]])  # z⁻¹ terms of adj(I − Φz⁻¹)
+        out = np.zeros((2, a.size))
+        for row in (0, 1):
+            out[row, 1:] = lfilter([g0[row], adj[row] @ g0], den, a[:-1]) + lfilter([g1[row], adj[row] @ g1], den, a[1:])
+        yield out[0], out[1]
 
 
 def sdof_response(acceleration, dt: float, period: float, damping: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
     """Relative displacement u and velocity u̇ of the oscillator at every sample (u₀ = u̇₀ = 0)."""
     a = _check_record(acceleration, dt)
-    phi, g0, g1 = sdof_recurrence(period, damping, dt)
-    # The state recurrence as two second-order IIR filters (one per input sample of the step),
-    # evaluated by lfilter: w_n = z_{n+1} = Φ w_{n−1} + Γ₀ a_n + Γ₁ a_{n+1}, from rest.
-    den = [1.0, -np.trace(phi), np.linalg.det(phi)]
-    adj = np.array([[-phi[1, 1], phi[0, 1]], [phi[1, 0], -phi[0, 0]]])  # z⁻¹ terms of adj(I − Φz⁻¹)
-    u = np.zeros_like(a)
-    v = np.zeros_like(a)
-    for row, out in ((0, u), (1, v)):
-        resp = np.zeros(a.size - 1)
-        for g, x in ((g0, a[:-1]), (g1, a[1:])):
-            resp += lfilter([g[row], adj[row] @ g], den, x)
-        out[1:] = resp
-    return u, v
+    return next(_responses(a, dt, [period], damping))
 
 
 @dataclass(frozen=True)
@@ -98,14 +126,12 @@ class ResponseSpectrum:
 def response_spectrum(acceleration, dt: float, periods=DEFAULT_PERIODS, damping: float = 0.05) -> ResponseSpectrum:
     """5 %-damped (by default) response spectrum of a ground acceleration record (m/s²)."""
     a = _check_record(acceleration, dt)
-    periods = np.atleast_1d(np.asarray(periods, dtype=float))
-    sd, sa = np.empty(periods.size), np.empty(periods.size)
-    for k, t in enumerate(periods):
-        u, v = sdof_response(a, dt, t, damping)
-        w = 2 * np.pi / t
-        sd[k] = np.max(np.abs(u))
-        sa[k] = np.max(np.abs(w * w * u + 2 * damping * w * v))
+    periods = _check_periods(periods)
     w = 2 * np.pi / periods
+    sd, sa = np.empty(periods.size), np.empty(periods.size)
+    for k, (u, v) in enumerate(_responses(a, dt, periods, damping)):
+        sd[k] = np.max(np.abs(u))
+        sa[k] = np.max(np.abs(w[k] ** 2 * u + 2 * damping * w[k] * v))
     return ResponseSpectrum(periods, damping, sd, w * sd, w * w * sd, sa)
 
 
