@@ -90,6 +90,32 @@ def _(r, ax):
     ax.legend()
 
 
+@plot("seismic.spectrum")
+def _(r, ax):
+    s = r["series"]
+    ax.loglog(s["periods"], s["psa_reference"] / 9.80665, "k-", lw=3, alpha=0.35, label="eqsig 1.2.17 (Nigam–Jennings)")
+    ax.loglog(s["periods"], s["psa"] / 9.80665, "r.", label="exdem.spectra")
+    ax.set_xlabel("period (s)")
+    ax.set_ylabel("PSA (g), 5 % damping")
+    err = ax.twinx()
+    err.semilogy(s["periods"], np.maximum(s["worst_per_period"], 1e-17), "b:", label="worst difference, 44 components")
+    err.set_ylabel("relative difference", color="b")
+    ax.set_title(f"RSN 1111 Kobe, Nishi-Akashi (a); FEMA P695 far-field worst {r['error']:.1e}")
+    ax.legend(loc="lower left")
+    err.legend(loc="lower right")
+
+
+@plot("seismic.readers")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["exdem"] * 100, lw=2.5, alpha=0.4, label="exdem.motion.read_knet")
+    ax.plot(s["time"], s["obspy"] * 100, "k", lw=0.5, label="obspy 1.5.1 (counts × calib, mean removed)")
+    ax.set_xlabel("time from record start (s)")
+    ax.set_ylabel("acceleration (gal)")
+    ax.set_title(f"K-NET AKT013 1996-08-11 E–W: largest difference {r['error']:.1e} (relative)")
+    ax.legend(loc="upper right")
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:
