@@ -18,7 +18,14 @@ def test_knet_reader_against_obspy():
     assert (m.dt, m.npts, m.component) == (0.01, 5900, "E-W")
     assert m.metadata["station"] == "AKT013" and m.metadata["magnitude"] == 5.9
     # NIED's header PGA is of the offset-free record, rounded to 0.001 gal.
-    assert abs(m.pga * 100 - float(m.metadata["pga_gal_header"])) < 5e-4
+    assert abs(m.pga * 100 - m.metadata["pga_gal_header"]) < 5e-4
+
+
+@pytest.mark.parametrize("case_id,package", [("seismic.spectrum", "eqsig"), ("seismic.readers", "obspy")])
+def test_case_fails_when_its_reference_is_missing(case_id, package, monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, package, None)  # makes `import package` fail
+    r = run_case(case_id)
+    assert not r["passed"] and package in r["measures"]
 
 
 def test_readers_case_passes():

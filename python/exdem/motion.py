@@ -173,7 +173,8 @@ class Motion:
             sos = butter(order, low, btype="highpass", fs=1 / self.dt, output="sos")
         else:
             sos = butter(order, [low, high], btype="bandpass", fs=1 / self.dt, output="sos")
-        return self._with(sosfiltfilt(sos, self.acceleration), f"Butterworth order {order}, {low}–{high} Hz, zero phase")
+        band = f"low-pass {high} Hz" if low is None else f"high-pass {low} Hz" if high is None else f"band-pass {low}–{high} Hz"
+        return self._with(sosfiltfilt(sos, self.acceleration), f"Butterworth order {order} {band}, zero phase")
 
     def resampled(self, dt: float) -> Motion:
         """The record at step ``dt``, by linear interpolation between samples (the reading of the
@@ -190,7 +191,7 @@ class Motion:
         n = int(math.floor(self.duration / dt * (1 + 1e-12))) + 1
         t = np.arange(n) * dt
         a = np.interp(t, np.arange(self.npts) * self.dt, source.acceleration)
-        return replace(source._with(a, f"resampled to dt = {dt:g} s by linear interpolation"), dt=dt)
+        return source._with(a, f"resampled to dt = {dt:g} s by linear interpolation", dt=dt)
 
 
 def _integrate(x: np.ndarray, dt: float) -> np.ndarray:
@@ -226,8 +227,9 @@ class MotionPair:
         return MotionPair(step(self.horizontal), step(self.vertical))
 
     def scaled_to_pga(self, pga: float, unit: str = "g") -> MotionPair:
-        factor = pga * unit_factor(unit) / self.horizontal.pga
-        return self.apply(lambda m: m.scaled(factor))
+        horizontal = self.horizontal.scaled_to_pga(pga, unit)
+        factor = horizontal.pga / self.horizontal.pga
+        return MotionPair(horizontal, self.vertical.scaled(factor))
 
 
 def aligned_pair(horizontal: Motion, vertical: Motion) -> MotionPair:
@@ -327,10 +329,10 @@ def read_knet(path) -> Motion:
         "event": f"origin {header['Origin Time']}, {header['Lat.']}N {header['Long.']}E, depth {header['Depth. (km)']} km",
         "origin_time": header["Origin Time"],
         "station": header["Station Code"],
-        "magnitude": _number(path, 5, header["Mag."]),
+        "magnitude": _number(path, KNET_HEADER.index("Mag.") + 1, header["Mag."]),
         "record_time": header["Record Time"],
         "station_location": (header["Station Lat."], header["Station Long."], header["Station Height(m)"]),
-        "pga_gal_header": header["Max. Acc. (gal)"],
+        "pga_gal_header": _number(path, KNET_HEADER.index("Max. Acc. (gal)") + 1, header["Max. Acc. (gal)"]),
         "scale_factor": f"{m.group(1)}(gal)/{m.group(2)}",
         "source": f"NIED K-NET/KiK-net ASCII file {Path(path).name}",
         "units": "counts × scale factor = gal; mean removed; stored in m/s²",
