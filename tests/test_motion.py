@@ -1,10 +1,12 @@
 """Ground-motion readers, the FEMA P695 records and record processing."""
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import exdem
 from exdem import InputError, motion
 from exdem.seismic_cases import check_malformed, knet_against_obspy, malformed_files, roundtrips
 from exdem.verification import run_case
@@ -179,3 +181,38 @@ def test_fema_pair_with_knet_vertical_style_processing():
     assert m.dt == 0.002 and m.pga == pytest.approx(0.6 * motion.G)
     assert len(m.metadata["processing"]) == 4
     assert Path(m.metadata["source"].split()[0]).name  # a source is stated
+
+
+def test_case_files_take_ground_motions_by_record_number(tmp_path):
+    from conftest import small_case
+
+    from exdem.case import load_case
+    from exdem.motion import fema_p695
+
+    bc = {"group": "block", "kind": "acceleration", "dofs": ["x"],
+          "motion": {"fema_p695": 1111, "component": "a", "pga": 3.0, "start": 0.0, "duration": 2.0}}
+    text, fmt = load_case(small_case(wall=[], group=[], sensor=[], bc=[bc], model={"gravity": [0, 0]}))
+    assert fmt == "json"
+    table = json.loads(text)["bc"][0]["table"]
+    a = np.array(table["value"])
+    assert abs(np.abs(a).max() - 3.0) < 1e-12
+    assert table["time"][-1] <= 2.0 + 1e-9
+    record = fema_p695(1111, "a")
+    assert table["time"][1] - table["time"][0] == pytest.approx(record.dt)
+    # The prescribed block follows the record: its velocity is the integral of the table.
+    sim = exdem.Simulation(small_case(wall=[], group=[], sensor=[], bc=[bc], model={"gravity": [0, 0]}))
+    steps = int(1.0 / sim.dt)
+    sim.step(steps)
+    t = np.array(table["time"])
+    expected = np.interp(sim.time, t, np.concatenate([[0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(t))]))
+    assert sim.velocity[0, 0] == pytest.approx(expected, abs=2e-3 * np.abs(a).max())
+
+
+def test_bad_motion_spec_names_the_field():
+    from conftest import small_case
+
+    from exdem.case import load_case
+
+    bc = {"group": "block", "kind": "acceleration", "dofs": ["x"], "motion": {"fema_p695": 1111, "pgaa": 3.0}}
+    with pytest.raises(exdem.InputError, match=r"bc\[0\]\.motion\.pgaa"):
+        load_case(small_case(bc=[bc]))
