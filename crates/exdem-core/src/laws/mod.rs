@@ -2,6 +2,7 @@
 //! moments for the current state, reports its energy, and gives the action of its linearised
 //! stiffness (for the critical time step). The integrator never knows which laws it runs.
 
+pub mod elastic_wave;
 pub mod element_springs;
 
 use crate::geom::Vec2;

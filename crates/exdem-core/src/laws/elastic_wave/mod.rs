@@ -1,0 +1,342 @@
+//! Elastic-wave interaction (Suzuki–Hakuno, DESIGN §3.3): per-element strain degrees of freedom
+//! b = div u and a = ½ rot u from a first-derivative stage over each element's star of links,
+//! then forces from a second first-derivative stage.
+//!
+//! Stage 1 (both gradient variants) is ∇u_i = Σ_j (u_j − u_i) ⊗ g_ij with
+//! g_ij = K_i⁻¹ d_ij, K_i = Σ_j d_ij ⊗ d_ij (corrected: exact for linear fields on any star), or
+//! g_ij = c_i d_ij / ρ_ij², c_i = 2/m_i (the paper's normalised sum of one-sided differences, so
+//! b_i = c_i Σ (u_j − u_i)·n_ij/ρ_ij and a_i = ½ c_i Σ (u_j − u_i)·t_ij/ρ_ij).
+//!
+//! Stage 2: the paper's gradient form f_i = A_i l Σ_j [M_i (b_j − b_i) g_ij + 2 μ_i (a_j − a_i) J g_ij]
+//! (eq. 7 with ΔA_i = c_i A_i, J the +90° turn, M = λ+2μ or E), or the conservative stress form
+//! f_i = Σ_j (A_i l P_i g_ij − A_j l P_j g_ji), the exact −∂W/∂u_i of W = Σ A_i l ψ(ε_i).
+//!
+//! Corotational kinematics: F_i = I + ∇u_i = R_i U_i (polar decomposition), ε_i = U_i − I,
+//! σ̃_i = λ_i tr ε_i I + 2 μ_i ε_i, P_i = R_i σ̃_i (Biot stress pushed by R, the exact derivative of
+//! ψ(U − I) with respect to F), so rigid rotations of any size produce no force.
+//!
+//! Hourglass control: W_hg = ½ Σ_i Σ_j k_ij |e_ij|², e_ij = (x_j − x_i) − F_i d_ij, the non-affine
+//! part of the link's relative displacement; it vanishes for every homogeneous deformation.
+
+mod star;
+
+use rayon::prelude::*;
+
+use super::{Dofs, Interaction, LawEnergy, LineSet};
+use crate::geom::{add, perp, scale, sub, Vec2};
+use crate::model::Model;
+pub use star::Stars;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gradient {
+    /// g_ij = K_i⁻¹ d_ij.
+    Corrected,
+    /// g_ij = c_i d_ij / ρ_ij² (the paper's sum of one-sided differences).
+    Paper,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ForceForm {
+    /// Pair forces from each element's stress: equal and opposite, energy-consistent.
+    Conservative,
+    /// The paper's eq. 7: forces from the gradients of b and a.
+    Paper,
+}
+
+/// The modulus multiplying ∇b in the paper form.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PaperModulus {
+    /// λ + 2μ, what the 2-D Navier equation gives.
+    PWave,
+    /// E, as the paper writes (equal to λ+2μ only for ν = 0).
+    Young,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElasticWaveParams {
+    pub gradient: Gradient,
+    pub force: ForceForm,
+    pub modulus: PaperModulus,
+    /// Hourglass coefficient α: W_hg,i = α μ_i A_i l Σ_j |e_ij|² / tr K_i.
+    pub hourglass: f64,
+    /// Polar decomposition per element (large rotations); false: small-strain kinematics.
+    pub corotational: bool,
+    /// c_i = 2/m_i in the paper gradient; false: c_i = 1, the literal sum of eq. 6.
+    pub normalise: bool,
+}
+
+impl Default for ElasticWaveParams {
+    fn default() -> Self {
+        ElasticWaveParams {
+            gradient: Gradient::Corrected,
+            force: ForceForm::Conservative,
+            modulus: PaperModulus::PWave,
+            hourglass: DEFAULT_HOURGLASS,
+            corotational: true,
+            normalise: true,
+        }
+    }
+}
+
+/// Default hourglass coefficient α (see docs/theory.md: lifts the odd–even modes, changes wave
+/// speeds at order (kd)²).
+pub const DEFAULT_HOURGLASS: f64 = 0.1;
+
+/// Strain state of one element after stage 1.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ElementState {
+    /// ∇u = F − I as [xx, xz, zx, zz], H_ab = ∂u_a/∂X_b.
+    pub grad: [f64; 4],
+    /// First Piola stress P = R σ̃ (Pa), same layout.
+    pub piola: [f64; 4],
+    /// cos and sin of the polar rotation.
+    pub rotation: [f64; 2],
+    /// Volume change b and rotation a (the polar angle when corotational).
+    pub b: f64,
+    pub a: f64,
+    /// Strain and stress in global axes, [xx, zz, xz] (tensor shear).
+    pub strain: [f64; 3],
+    pub stress: [f64; 3],
+    /// A_i l ψ(ε_i) (J per model depth).
+    pub energy: f64,
+}
+
+/// Elements per parallel chunk; fixed so that sums come out the same for any thread count.
+const CHUNK: usize = 1024;
+
+pub struct ElasticWave {
+    params: ElasticWaveParams,
+    stars: Stars,
+    /// A_i l.
+    weight: Vec<f64>,
+    lambda: Vec<f64>,
+    mu: Vec<f64>,
+    /// The modulus of the paper form per element.
+    paper_modulus: Vec<f64>,
+    /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
+    held: Vec<bool>,
+    state: Vec<ElementState>,
+    elastic: f64,
+}
+
+/// R T Rᵀ for a symmetric T = [xx, zz, xz], R the rotation by (cos, sin).
+fn rotate_symmetric(t: [f64; 3], [c, s]: [f64; 2]) -> [f64; 3] {
+    let (cc, ss, cs) = (c * c, s * s, c * s);
+    [cc * t[0] - 2.0 * cs * t[2] + ss * t[1], ss * t[0] + 2.0 * cs * t[2] + cc * t[1], cs * (t[0] - t[1]) + (cc - ss) * t[2]]
+}
+
+#[inline]
+fn mat_vec(m: &[f64; 4], v: Vec2) -> Vec2 {
+    [m[0] * v[0] + m[1] * v[1], m[2] * v[0] + m[3] * v[1]]
+}
+
+impl ElasticWave {
+    pub fn new(model: &Model, params: ElasticWaveParams) -> ElasticWave {
+        let e = &model.elements;
+        let n = e.len();
+        let mat = |i: usize| model.material_of(i);
+        let lambda: Vec<f64> = (0..n).map(|i| mat(i).lame_lambda(model.plane)).collect();
+        let mu: Vec<f64> = (0..n).map(|i| mat(i).shear_modulus()).collect();
+        let paper_modulus = (0..n)
+            .map(|i| match params.modulus {
+                PaperModulus::PWave => lambda[i] + 2.0 * mu[i],
+                PaperModulus::Young => mat(i).youngs_modulus,
+            })
+            .collect();
+        let stars = Stars::build(model, &params, &mu);
+        ElasticWave {
+            weight: (0..n).map(|i| e.area[i] * model.depth).collect(),
+            stars,
+            params,
+            lambda,
+            mu,
+            paper_modulus,
+            held: vec![false; n],
+            state: vec![ElementState::default(); n],
+            elastic: 0.0,
+        }
+    }
+
+    pub fn params(&self) -> &ElasticWaveParams {
+        &self.params
+    }
+
+    pub fn stars(&self) -> &Stars {
+        &self.stars
+    }
+
+    /// Strain state of every element at the last force evaluation.
+    pub fn state(&self) -> &[ElementState] {
+        &self.state
+    }
+
+    /// Hold b, a and the stress of these elements at zero (a boundary element of the paper).
+    pub fn hold_strain(&mut self, elements: &[u32]) {
+        for &i in elements {
+            self.held[i as usize] = true;
+        }
+    }
+
+    /// Stage 1: ∇u, polar rotation, b, a, strain and stress of every element for displacements `u`.
+    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, state: &mut [ElementState]) {
+        let stars = &self.stars;
+        state.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
+            for (k, st) in out.iter_mut().enumerate() {
+                let i = chunk * CHUNK + k;
+                *st = ElementState { rotation: [1.0, 0.0], ..ElementState::default() };
+                if self.held[i] || !stars.continuum[i] {
+                    continue;
+                }
+                let ui = u(i);
+                let mut h = [0.0; 4];
+                for s in stars.slots(i) {
+                    let du = sub(u(stars.neighbour[s] as usize), ui);
+                    let g = stars.g[s];
+                    h = [h[0] + du[0] * g[0], h[1] + du[0] * g[1], h[2] + du[1] * g[0], h[3] + du[1] * g[1]];
+                }
+                let (rot, eps, a) = if corotational {
+                    let f = [1.0 + h[0], h[1], h[2], 1.0 + h[3]];
+                    let theta = (f[2] - f[1]).atan2(f[0] + f[3]);
+                    let (s, c) = theta.sin_cos();
+                    // U = Rᵀ F − I, symmetric by construction of θ; computed from H to keep small strains exact.
+                    let uxx = c * h[0] + s * h[2] + (c - 1.0);
+                    let uzz = -s * h[1] + c * h[3] + (c - 1.0);
+                    let uxz = 0.5 * ((c * h[1] + s * (1.0 + h[3])) + (-s * (1.0 + h[0]) + c * h[2]));
+                    ([c, s], [uxx, uzz, uxz], theta)
+                } else {
+                    ([1.0, 0.0], [h[0], h[3], 0.5 * (h[1] + h[2])], 0.5 * (h[2] - h[1]))
+                };
+                let (lam, mu) = (self.lambda[i], self.mu[i]);
+                let tr = eps[0] + eps[1];
+                let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
+                let [c, s] = rot;
+                *st = ElementState {
+                    grad: h,
+                    piola: [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]],
+                    rotation: rot,
+                    b: tr,
+                    a,
+                    strain: rotate_symmetric(eps, rot),
+                    stress: rotate_symmetric(sig, rot),
+                    energy: 0.5 * self.weight[i] * (sig[0] * eps[0] + sig[1] * eps[1] + 2.0 * sig[2] * eps[2]),
+                };
+            }
+        });
+    }
+
+    /// Stage 2: add the forces of the strain state to `out`; returns the hourglass energy.
+    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), state: &[ElementState], out: &mut [Vec2]) -> f64 {
+        let stars = &self.stars;
+        let (form, alpha) = (self.params.force, self.params.hourglass);
+        let parts: Vec<f64> = out
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(chunk, out)| {
+                let mut hourglass = 0.0;
+                for (k, f) in out.iter_mut().enumerate() {
+                    let i = chunk * CHUNK + k;
+                    let si = &state[i];
+                    let (wi, ui) = (self.weight[i], u(i));
+                    let mut fi = [0.0; 2];
+                    for s in stars.slots(i) {
+                        let j = stars.neighbour[s] as usize;
+                        let sj = &state[j];
+                        let g = stars.g[s];
+                        match form {
+                            ForceForm::Conservative => {
+                                let gj = stars.g[stars.reverse[s] as usize];
+                                let (pi, pj) = (mat_vec(&si.piola, g), mat_vec(&sj.piola, gj));
+                                fi = add(fi, sub(scale(pi, wi), scale(pj, self.weight[j])));
+                            }
+                            ForceForm::Paper => {
+                                let [c, sn] = si.rotation;
+                                let gr = [c * g[0] - sn * g[1], sn * g[0] + c * g[1]];
+                                let p = self.paper_modulus[i] * (sj.b - si.b);
+                                let q = 2.0 * self.mu[i] * (sj.a - si.a);
+                                fi = add(fi, scale(add(scale(gr, p), scale(perp(gr), q)), wi));
+                            }
+                        }
+                        if alpha > 0.0 {
+                            let (d, du) = (stars.d[s], sub(u(j), ui));
+                            let ei = sub(du, mat_vec(&si.grad, d));
+                            let ej = sub(du, mat_vec(&sj.grad, d));
+                            let (ki, kj) = (stars.k_hourglass[i], stars.k_hourglass[j]);
+                            fi = add(fi, add(scale(ei, ki), scale(ej, kj)));
+                            hourglass += 0.5 * ki * (ei[0] * ei[0] + ei[1] * ei[1]);
+                        }
+                    }
+                    *f = add(*f, fi);
+                }
+                hourglass
+            })
+            .collect();
+        parts.iter().sum()
+    }
+}
+
+impl Interaction for ElasticWave {
+    fn name(&self) -> &'static str {
+        "elastic_wave"
+    }
+
+    fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {
+        let e = &model.elements;
+        let u = |i: usize| sub(e.position[i], e.reference[i]);
+        let mut state = std::mem::take(&mut self.state);
+        self.strain_stage(&u, self.params.corotational, &mut state);
+        let hourglass = self.force_stage(&u, &state, &mut out.translation);
+        let stored: Vec<f64> = state.par_chunks(CHUNK).map(|c| c.iter().map(|s| s.energy).sum()).collect();
+        self.elastic = stored.iter().sum::<f64>() + hourglass;
+        self.state = state;
+    }
+
+    fn energy(&self) -> LawEnergy {
+        LawEnergy { elastic: self.elastic, wall_work: 0.0 }
+    }
+
+    /// The small-strain operator applied to v: exact at the reference state (the conservative
+    /// form is linear in u there); about a deformed state it leaves out the geometric stiffness.
+    fn add_stiffness_product(&self, _model: &Model, v: &Dofs, y: &mut Dofs) {
+        let mut state = vec![ElementState::default(); self.state.len()];
+        let u = |i: usize| v.translation[i];
+        self.strain_stage(&u, false, &mut state);
+        let mut f = vec![[0.0; 2]; state.len()];
+        self.force_stage(&u, &state, &mut f);
+        for (yi, fi) in y.translation.iter_mut().zip(&f) {
+            *yi = sub(*yi, *fi);
+        }
+    }
+
+    /// ½ max_i A_i l (λ_i+2μ_i) Σ_j |g_ij|²: about half the diagonal stiffness, so it never
+    /// shortens the step below what the power iteration gives.
+    fn max_pair_stiffness(&self, _model: &Model) -> f64 {
+        (0..self.weight.len())
+            .map(|i| {
+                let g2: f64 = self.stars.slots(i).map(|s| self.stars.g[s][0].powi(2) + self.stars.g[s][1].powi(2)).sum();
+                0.5 * self.weight[i] * (self.lambda[i] + 2.0 * self.mu[i]) * g2
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn lines(&self, _out: &mut LineSet) {}
+
+    fn links_changed(&mut self, model: &Model) {
+        self.stars = Stars::build(model, &self.params, &self.mu);
+    }
+
+    fn element_fields(&self, out: &mut Vec<(String, Vec<f64>)>) {
+        let field = |name: &str, f: &dyn Fn(&ElementState) -> f64| (name.to_string(), self.state.iter().map(f).collect());
+        out.push(field("b", &|s| s.b));
+        out.push(field("a", &|s| s.a));
+        out.push(field("strain_xx", &|s| s.strain[0]));
+        out.push(field("strain_zz", &|s| s.strain[1]));
+        out.push(field("strain_xz", &|s| s.strain[2]));
+        out.push(field("stress_xx", &|s| s.stress[0]));
+        out.push(field("stress_zz", &|s| s.stress[1]));
+        out.push(field("stress_xz", &|s| s.stress[2]));
+        out.push(("continuum".to_string(), self.stars.continuum.iter().map(|&c| c as u8 as f64).collect()));
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,109 @@
+use super::*;
+use crate::model::{FailureMode, Links};
+use crate::verify::wave::{block, material, Packing};
+
+fn random_field(n: usize, seed: u64, amplitude: f64) -> Vec<Vec2> {
+    let mut s = seed;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    (0..n).map(|_| [amplitude * rnd(), amplitude * rnd()]).collect()
+}
+
+#[test]
+fn stiffness_product_is_minus_the_force_of_the_small_strain_law() {
+    let mut model = block(material(0.3), Packing::Random, 0.4, 0.3, 0.03, 2).unwrap();
+    let n = model.elements.len();
+    let v = random_field(n, 9, 1e-3);
+    for form in [ForceForm::Conservative, ForceForm::Paper] {
+        let params = ElasticWaveParams { force: form, corotational: false, ..Default::default() };
+        let mut law = ElasticWave::new(&model, params);
+        let mut dv = Dofs::zeros(n);
+        dv.translation = v.clone();
+        let mut y = Dofs::zeros(n);
+        law.add_stiffness_product(&model, &dv, &mut y);
+        for i in 0..n {
+            model.elements.position[i] = add(model.elements.reference[i], v[i]);
+        }
+        let mut f = Dofs::zeros(n);
+        law.add_forces(&model, 0.0, &mut f);
+        let scale = f.translation.iter().map(|&q| crate::geom::norm(q)).fold(0.0, f64::max);
+        for i in 0..n {
+            let diff = crate::geom::norm(add(y.translation[i], f.translation[i]));
+            assert!(diff <= 1e-12 * scale, "{form:?} element {i}: K v = {:?}, −f = {:?}", y.translation[i], f.translation[i]);
+        }
+        model.elements.position.clone_from(&model.elements.reference);
+    }
+}
+
+#[test]
+fn conservative_forces_are_minus_the_energy_gradient() {
+    let mut model = block(material(0.25), Packing::Random, 0.3, 0.3, 0.03, 4).unwrap();
+    let n = model.elements.len();
+    let u = random_field(n, 3, 1e-4);
+    for i in 0..n {
+        model.elements.position[i] = add(model.elements.reference[i], u[i]);
+    }
+    let mut law = ElasticWave::new(&model, ElasticWaveParams::default());
+    let mut f = Dofs::zeros(n);
+    law.add_forces(&model, 0.0, &mut f);
+    let h = 1e-9;
+    for &i in &[0usize, n / 3, n / 2] {
+        for c in 0..2 {
+            let mut energy_at = |delta: f64| {
+                let mut m = model.clone();
+                m.elements.position[i][c] += delta;
+                let mut z = Dofs::zeros(n);
+                law.add_forces(&m, 0.0, &mut z);
+                law.energy().elastic
+            };
+            let slope = (energy_at(h) - energy_at(-h)) / (2.0 * h);
+            assert!((slope + f.translation[i][c]).abs() <= 1e-5 * f.translation[i][c].abs().max(1e-3), "element {i} dof {c}: −dW/du = {}, f = {}", -slope, f.translation[i][c]);
+        }
+    }
+}
+
+#[test]
+fn an_element_left_with_collinear_links_becomes_pure_dem() {
+    // Three elements in a row and one above the middle: the ends have one link each.
+    let mut m = Model::new(vec![material(0.25)]);
+    for p in [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 1.0]] {
+        m.elements.push(p, 0.5, 1.0, 0, 0, 2000.0, 1.0);
+    }
+    m.links = Links::from_pairs(&m.elements, vec![[0, 1], [1, 2], [1, 3], [0, 3]]);
+    let mut law = ElasticWave::new(&m, ElasticWaveParams::default());
+    assert_eq!(law.stars().continuum, vec![true, true, false, true]);
+    // Breaking 0–3 leaves 0 with one link; then 3 has only 1–3 and leaves too, and 1 is left
+    // with the collinear pair 0–1–2... of which 2 is already out: the whole star collapses.
+    m.links.break_link(3, FailureMode::Tension, 0.0);
+    law.links_changed(&m);
+    assert_eq!(law.stars().continuum, vec![false; 4]);
+    let mut f = Dofs::zeros(4);
+    m.elements.position[0][0] += 0.01;
+    law.add_forces(&m, 0.0, &mut f);
+    assert!(f.translation.iter().all(|q| *q == [0.0, 0.0]));
+}
+
+#[test]
+fn parallel_forces_are_bit_identical_to_serial() {
+    let mut model = block(material(0.3), Packing::Hexagonal, 2.0, 1.0, 0.01, 0).unwrap();
+    let n = model.elements.len();
+    assert!(n > 3 * CHUNK);
+    let u = random_field(n, 5, 1e-5);
+    for i in 0..n {
+        model.elements.position[i] = add(model.elements.reference[i], u[i]);
+    }
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut law = ElasticWave::new(&model, ElasticWaveParams::default());
+            let mut f = Dofs::zeros(n);
+            law.add_forces(&model, 0.0, &mut f);
+            (f.translation, law.energy().elastic)
+        })
+    };
+    assert_eq!(run(1), run(2));
+}

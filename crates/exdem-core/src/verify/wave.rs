@@ -1,0 +1,449 @@
+//! Verification of the elastic-wave interaction (Suzuki–Hakuno): patch test, two-disc check,
+//! momentum, energy, rigid rotation.
+
+use std::f64::consts::PI;
+
+use super::{result, Case, CaseResult};
+use crate::error::{Error, Result};
+use crate::geom::{norm, sub, Vec2};
+use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, ForceForm, Gradient, PaperModulus};
+use crate::laws::{Dofs, Interaction};
+use crate::material::Material;
+use crate::model::{Links, Model};
+use crate::packing::{self, Disc, Lattice, Polygon, RadiusDistribution, RandomSpec};
+use crate::simulation::Simulation;
+
+pub fn cases() -> Vec<Case> {
+    vec![
+        Case { id: "wave.patch", run: patch },
+        Case { id: "wave.two_disc", run: two_disc },
+        Case { id: "wave.momentum", run: momentum },
+        Case { id: "wave.energy", run: energy },
+        Case { id: "wave.rigid_rotation", run: rigid_rotation },
+    ]
+}
+
+pub(crate) fn material(nu: f64) -> Material {
+    Material {
+        name: "rock".into(),
+        youngs_modulus: 1e8,
+        poisson_ratio: nu,
+        density: 2000.0,
+        friction_angle: 30.0,
+        cohesion: 0.0,
+        tensile_strength: 0.0,
+        damping_ratio: 0.0,
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Packing {
+    Hexagonal,
+    /// Random polydisperse, radii uniform in [0.6 r, 1.4 r].
+    Random,
+}
+
+/// Gap tolerance that links a random packing into stars of about six.
+pub(crate) const RANDOM_GAP: f64 = 0.25;
+
+/// A block [0, w] × [0, h] of elements of mean radius r with cell areas and links.
+pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed: u64) -> Result<Model> {
+    let domain = Polygon::rectangle(0.0, 0.0, w, h);
+    let (discs, gap) = match packing {
+        Packing::Hexagonal => (packing::lattice(&domain, Lattice::Hexagonal, r), 0.01),
+        Packing::Random => {
+            let spec = RandomSpec { rmin: 0.6 * r, rmax: 1.4 * r, distribution: RadiusDistribution::Uniform, porosity: 0.3, seed, overlap_tolerance: 1e-3 };
+            (packing::random(&domain, &spec), RANDOM_GAP)
+        }
+    };
+    let discs: Vec<Disc> = discs.map_err(|e| Error::input("packing", format!("{packing:?}"), e))?;
+    let areas = packing::tributary_areas(&domain, &discs);
+    let rho = m.density;
+    let mut model = Model::new(vec![m]);
+    for (d, a) in discs.iter().zip(areas) {
+        model.elements.push([d.x, d.z], d.r, a, 0, 0, rho, 1.0);
+    }
+    model.links = Links::build(&model.elements, gap);
+    Ok(model)
+}
+
+fn law(model: &Model, gradient: Gradient, force: ForceForm, hourglass: f64, corotational: bool) -> ElasticWave {
+    ElasticWave::new(model, ElasticWaveParams { gradient, force, hourglass, corotational, ..Default::default() })
+}
+
+/// Elements at least `margin` inside the bounding box of all the discs.
+fn interior(model: &Model, margin: f64) -> Vec<usize> {
+    let e = &model.elements;
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for i in 0..e.len() {
+        for c in 0..2 {
+            lo[c] = lo[c].min(e.reference[i][c] - e.radius[i]);
+            hi[c] = hi[c].max(e.reference[i][c] + e.radius[i]);
+        }
+    }
+    (0..e.len())
+        .filter(|&i| {
+            let [x, z] = e.reference[i];
+            x > lo[0] + margin && x < hi[0] - margin && z > lo[1] + margin && z < hi[1] - margin
+        })
+        .collect()
+}
+
+/// Impose x = F X on every element.
+fn deform(model: &mut Model, f: [f64; 4]) {
+    let e = &mut model.elements;
+    for i in 0..e.len() {
+        let [x, z] = e.reference[i];
+        e.position[i] = [f[0] * x + f[1] * z, f[2] * x + f[3] * z];
+    }
+}
+
+fn forces(law: &mut ElasticWave, model: &Model) -> Dofs {
+    let mut f = Dofs::zeros(model.elements.len());
+    law.add_forces(model, 0.0, &mut f);
+    f
+}
+
+/// Reference stress of x = F X: polar U = (FᵀF + √det(FᵀF) I)/√(tr FᵀF + 2√det FᵀF), the Biot
+/// strain U − I, Hooke, pushed to global axes by R = F U⁻¹; [xx, zz, xz].
+fn corotated_stress(f: [f64; 4], lam: f64, mu: f64) -> [f64; 3] {
+    let c = [f[0] * f[0] + f[2] * f[2], f[0] * f[1] + f[2] * f[3], f[1] * f[1] + f[3] * f[3]];
+    let sdet = (c[0] * c[2] - c[1] * c[1]).sqrt();
+    let t = (c[0] + c[2] + 2.0 * sdet).sqrt();
+    let u = [(c[0] + sdet) / t, c[1] / t, (c[2] + sdet) / t];
+    let det_u = u[0] * u[2] - u[1] * u[1];
+    let ui = [u[2] / det_u, -u[1] / det_u, u[0] / det_u];
+    let r = [f[0] * ui[0] + f[1] * ui[1], f[0] * ui[1] + f[1] * ui[2], f[2] * ui[0] + f[3] * ui[1], f[2] * ui[1] + f[3] * ui[2]];
+    let eps = [u[0] - 1.0, u[2] - 1.0, u[1]];
+    let tr = eps[0] + eps[1];
+    let s = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
+    // R S Rᵀ with S = [[s0, s2], [s2, s1]].
+    let rs = [r[0] * s[0] + r[1] * s[2], r[0] * s[2] + r[1] * s[1], r[2] * s[0] + r[3] * s[2], r[2] * s[2] + r[3] * s[1]];
+    [rs[0] * r[0] + rs[1] * r[1], rs[2] * r[2] + rs[3] * r[3], rs[0] * r[2] + rs[1] * r[3]]
+}
+
+fn patch() -> Result<CaseResult> {
+    let (w, h, r) = (1.0, 1.0, 0.03);
+    let mat = material(0.3);
+    let (lam, mu) = (mat.lame_lambda(crate::material::Plane::Strain), mat.shear_modulus());
+    let mut model = block(mat, Packing::Random, w, h, r, 3)?;
+    let inner = interior(&model, 5.0 * r);
+    let g = [2e-4, -1e-4, 3e-4, -1.5e-4];
+    let f = [1.0 + g[0], g[1], g[2], 1.0 + g[3]];
+    deform(&mut model, f);
+    let mut worst_stress = [0.0f64; 2];
+    let mut worst_force: f64 = 0.0;
+    let (mut labels, mut stress_err, mut force_err) = (vec![], vec![], vec![]);
+    for (k, corotational) in [false, true].into_iter().enumerate() {
+        let exact = if corotational {
+            corotated_stress(f, lam, mu)
+        } else {
+            let tr = g[0] + g[3];
+            [lam * tr + 2.0 * mu * g[0], lam * tr + 2.0 * mu * g[3], mu * (g[1] + g[2])]
+        };
+        let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for gradient in [Gradient::Corrected, Gradient::Paper] {
+            for form in [ForceForm::Conservative, ForceForm::Paper] {
+                let mut l = law(&model, gradient, form, 0.1, corotational);
+                let fo = forces(&mut l, &model);
+                let se = inner.iter().filter(|&&i| l.stars().continuum[i]).map(|&i| (0..3).map(|c| (l.state()[i].stress[c] - exact[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max) / scale;
+                // Working force: the stress on one element's side, |σ| r l.
+                let fe = inner.iter().map(|&i| norm(fo.translation[i])).fold(0.0, f64::max) / (scale * r * model.depth);
+                if gradient == Gradient::Corrected {
+                    worst_stress[k] = worst_stress[k].max(se);
+                    if form == ForceForm::Conservative {
+                        worst_force = worst_force.max(fe);
+                    }
+                }
+                labels.push((k * 4 + (gradient == Gradient::Paper) as usize * 2 + (form == ForceForm::Paper) as usize) as f64);
+                stress_err.push(se);
+                force_err.push(fe);
+            }
+        }
+    }
+    let measured = worst_stress[0].max(worst_stress[1]);
+    // The same strain on a hexagonal block, whose stars are centrosymmetric.
+    let mut hex = block(material(0.3), Packing::Hexagonal, w, h, r, 0)?;
+    let hex_inner = interior(&hex, 5.0 * r);
+    deform(&mut hex, f);
+    let mut l = law(&hex, Gradient::Corrected, ForceForm::Conservative, 0.1, false);
+    let fo = forces(&mut l, &hex);
+    let scale = l.state().iter().map(|s| s.stress[0].abs()).fold(0.0, f64::max);
+    let hex_force = hex_inner.iter().map(|&i| norm(fo.translation[i])).fold(0.0, f64::max) / (scale * r * hex.depth);
+    Ok(result(
+        "wave.patch",
+        &format!(
+            "largest relative stress error over interior elements of a random polydisperse packing ({} elements) under a homogeneous F, corrected gradient, small-strain and corotational; largest interior force of the conservative form / (|σ| r l): random packing {:.2e} (NOT zero: the form is not divergence-consistent on irregular stars), hexagonal packing {:.2e}",
+            model.elements.len(),
+            worst_force,
+            hex_force
+        ),
+        "Hooke's law of the imposed strain (corotational: Biot strain of the polar decomposition)",
+        0.0,
+        measured,
+        measured,
+        1e-10,
+        vec![("variant".into(), labels), ("stress_error".into(), stress_err), ("interior_force".into(), force_err)],
+    ))
+}
+
+fn two_disc() -> Result<CaseResult> {
+    let e = 1e8;
+    let mat = material(0.25);
+    let g_mod = mat.shear_modulus();
+    let du = 1e-3;
+    let (mut rows, mut worst) = (Vec::new(), 0.0f64);
+    let (mut r2s, mut thetas, mut dps, mut dqs, mut dp_norm, mut dp_cons) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    for (r1, r2) in [(0.1, 0.1), (0.1, 0.2), (0.2, 0.1)] {
+        for theta_deg in [0.0, 30.0, 60.0] {
+            let theta: f64 = (theta_deg as f64).to_radians();
+            let rho = r1 + r2;
+            let mut model = Model::new(vec![mat.clone()]);
+            let (a1, a2) = (PI * r1 * r1, PI * r2 * r2);
+            model.elements.push([0.0, 0.0], r1, a1, 0, 0, mat.density, 1.0);
+            model.elements.push([rho * theta.cos(), rho * theta.sin()], r2, a2, 0, 0, mat.density, 1.0);
+            model.links = Links::from_pairs(&model.elements, vec![[0, 1]]);
+            model.elements.position[1][0] += du;
+            let n = [theta.cos(), theta.sin()];
+            let t = [-theta.sin(), theta.cos()];
+            let split = |f: Vec2| (f[0] * n[0] + f[1] * n[1], f[0] * t[0] + f[1] * t[1]);
+            // Eq. 9 set-up: disc 1 a boundary element (b = a = 0), the one-link sum unnormalised, E.
+            let params = ElasticWaveParams {
+                gradient: Gradient::Paper,
+                force: ForceForm::Paper,
+                modulus: PaperModulus::Young,
+                hourglass: 0.0,
+                corotational: false,
+                normalise: false,
+            };
+            let mut literal = ElasticWave::new(&model, params.clone());
+            literal.hold_strain(&[0]);
+            let (p, q) = split(forces(&mut literal, &model).translation[1]);
+            let dp_ref = a2 * e * du * theta.cos() / (rho * rho);
+            let dq_ref = a2 * g_mod * du * theta.sin() / (rho * rho);
+            let scale = dp_ref.abs().max(dq_ref.abs());
+            worst = worst.max((p.abs() - dp_ref).abs() / scale).max((q.abs() - dq_ref).abs() / scale);
+            // The same two discs with the normalised paper form and the conservative form.
+            let mut normalised = ElasticWave::new(&model, ElasticWaveParams { normalise: true, ..params });
+            let (pn, _) = split(forces(&mut normalised, &model).translation[1]);
+            let mut cons = ElasticWave::new(&model, ElasticWaveParams { hourglass: 0.0, corotational: false, ..Default::default() });
+            let (pc, _) = split(forces(&mut cons, &model).translation[1]);
+            rows.push(format!("r1={r1} r2={r2} θ={theta_deg}°: Δp={p:.6e} (eq.9 {dp_ref:.6e}), Δq={q:.6e} (eq.9 {dq_ref:.6e}), normalised Δp={pn:.3e}, conservative Δp={pc:.3e}"));
+            r2s.push(r2 / r1);
+            thetas.push(theta_deg);
+            dps.push(p);
+            dqs.push(q);
+            dp_norm.push(pn);
+            dp_cons.push(pc);
+        }
+    }
+    Ok(result(
+        "wave.two_disc",
+        &format!("largest relative error of |Δp|, |Δq| against eq. 9 (disc 2 moved Δu along x, disc 1 held at b = a = 0, c = 1; Δp is along n from disc 1 to 2, i.e. it pushes disc 2 further out, and Δq is along −t; the normalised sum gives b₁ = b₂ and the conservative form has collinear one-link stars, so both give 0): {}", rows.join("; ")),
+        "Suzuki–Hakuno eq. 9: Δp = A₂EΔu cosθ/(r₁+r₂)², Δq = A₂GΔu sinθ/(r₁+r₂)²",
+        0.0,
+        worst,
+        worst,
+        1e-12,
+        vec![("r2_over_r1".into(), r2s), ("theta".into(), thetas), ("dp".into(), dps), ("dq".into(), dqs), ("dp_normalised".into(), dp_norm), ("dp_conservative".into(), dp_cons)],
+    ))
+}
+
+/// A free-edged random block with a random initial velocity field, or (`smooth`) released from
+/// rest in a smooth displacement field.
+fn free_block(force: ForceForm, steps: usize, safety: f64, smooth: bool) -> Result<(Simulation, Vec<(f64, [f64; 2], f64, f64)>)> {
+    let (w, h, r) = (0.6, 0.4, 0.02);
+    let model = block(material(0.3), Packing::Random, w, h, r, 11)?;
+    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Corrected, force, 0.1, true))];
+    let mut sim = Simulation::new(model, laws, vec![], [0.0, 0.0], 1.0)?;
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let e = &mut sim.model.elements;
+    for i in 0..e.len() {
+        if smooth {
+            let [x, z] = e.reference[i];
+            let s = 1e-5 * (PI * x / w).sin() * (PI * z / h).cos();
+            e.position[i] = [x + s, z - 0.5 * s];
+        } else {
+            e.velocity[i] = [1e-3 * rnd(), 1e-3 * rnd()];
+        }
+    }
+    let crit = sim.critical_step();
+    sim.dt = safety * crit.dt_critical;
+    let mut history = Vec::new();
+    let record = |sim: &Simulation| {
+        let e = &sim.model.elements;
+        let (mut p, mut l) = ([0.0; 2], 0.0);
+        for i in 0..e.len() {
+            let (m, x, v) = (e.mass[i], e.position[i], e.velocity[i]);
+            p = [p[0] + m * v[0], p[1] + m * v[1]];
+            l += m * (x[0] * v[1] - x[1] * v[0]) + e.inertia[i] * e.angular_velocity[i];
+        }
+        (sim.time, p, l, sim.energy().mechanical())
+    };
+    history.push(record(&sim));
+    for k in 0..steps {
+        sim.step()?;
+        if (k + 1) % (steps / 200).max(1) == 0 {
+            history.push(record(&sim));
+        }
+    }
+    Ok((sim, history))
+}
+
+/// Momentum scale Σ m |v| of the initial field.
+fn momentum_scale(sim: &Simulation) -> (f64, f64) {
+    let e = &sim.model.elements;
+    let p: f64 = (0..e.len()).map(|i| e.mass[i] * norm(e.velocity[i])).sum();
+    let l: f64 = (0..e.len()).map(|i| e.mass[i] * norm(e.velocity[i]) * norm(e.position[i])).sum();
+    (p, l)
+}
+
+fn momentum() -> Result<CaseResult> {
+    let steps = 2000;
+    let mut out = Vec::new();
+    let mut series = Vec::new();
+    let (sim0, _) = free_block(ForceForm::Conservative, 0, 0.5, false)?;
+    let (ps, ls) = momentum_scale(&sim0);
+    let (_, hist) = free_block(ForceForm::Conservative, steps, 0.5, false)?;
+    let (p0, l0) = (hist[0].1, hist[0].2);
+    let dp: Vec<f64> = hist.iter().map(|h| norm(sub(h.1, p0)) / ps).collect();
+    let dl: Vec<f64> = hist.iter().map(|h| (h.2 - l0).abs() / ls).collect();
+    out.push((dp.iter().cloned().fold(0.0, f64::max), dl.iter().cloned().fold(0.0, f64::max)));
+    series.push(("time".into(), hist.iter().map(|h| h.0).collect()));
+    series.push(("linear".into(), dp));
+    series.push(("angular".into(), dl));
+    // Net force and moment of each form for a random displacement field, against the largest element force.
+    let mut model = sim0.model.clone();
+    let n = model.elements.len();
+    let mut seed = 77u64;
+    for i in 0..n {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let a = (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 * PI;
+        model.elements.position[i] = [model.elements.reference[i][0] + 1e-5 * a.cos(), model.elements.reference[i][1] + 1e-5 * a.sin()];
+    }
+    let mut imbalance = Vec::new();
+    for form in [ForceForm::Conservative, ForceForm::Paper] {
+        let mut l = law(&model, Gradient::Corrected, form, 0.1, true);
+        let f = forces(&mut l, &model);
+        let net = f.translation.iter().fold([0.0; 2], |s, q| [s[0] + q[0], s[1] + q[1]]);
+        let largest = f.translation.iter().map(|&q| norm(q)).fold(0.0, f64::max);
+        imbalance.push(norm(net) / largest);
+    }
+    let measured = out[0].0.max(out[0].1);
+    Ok(result(
+        "wave.momentum",
+        &format!(
+            "largest change of linear and angular momentum over {steps} undamped steps of a free random block with random velocities, conservative form, relative to Σ m|v| and Σ m|v||x| (linear {:.2e}, angular {:.2e}); |Σ f| / max|f| for a random displacement field: conservative {:.2e}, paper form {:.2e}",
+            out[0].0, out[0].1, imbalance[0], imbalance[1]
+        ),
+        "Newton's third law: no external force or moment",
+        0.0,
+        measured,
+        measured,
+        1e-12,
+        series,
+    ))
+}
+
+fn energy() -> Result<CaseResult> {
+    let steps = 100_000;
+    let (_, hist) = free_block(ForceForm::Conservative, steps, 0.5, true)?;
+    let e0 = hist[0].3;
+    let drift: Vec<f64> = hist.iter().map(|h| (h.3 - e0) / e0).collect();
+    let worst = drift.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    Ok(result(
+        "wave.energy",
+        &format!("largest relative change of kinetic + elastic energy over {steps} undamped steps (dt = 0.5 × critical) of a free random block released from a smooth displacement field, conservative form, corotational, hourglass 0.1"),
+        "energy conservation of a symplectic integrator on a conservative law",
+        e0,
+        e0 * (1.0 + worst),
+        worst,
+        1e-3,
+        vec![("time".into(), hist.iter().map(|h| h.0).collect()), ("drift".into(), drift)],
+    ))
+}
+
+fn rigid_rotation() -> Result<CaseResult> {
+    let (w, h, r) = (0.6, 0.4, 0.03);
+    let model = block(material(0.3), Packing::Random, w, h, r, 5)?;
+    let mut working = model.clone();
+    // Working force: a 1e-4 uniaxial strain of the same block.
+    deform(&mut working, [1.0 + 1e-4, 0.0, 0.0, 1.0]);
+    let mut l = law(&working, Gradient::Corrected, ForceForm::Conservative, 0.1, true);
+    let f_work = forces(&mut l, &working).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max);
+    let (mut angles, mut ratio) = (vec![], vec![]);
+    let mut worst: f64 = 0.0;
+    let mut rotated = model.clone();
+    let mut l = law(&rotated, Gradient::Corrected, ForceForm::Conservative, 0.1, true);
+    let mut small = law(&rotated, Gradient::Corrected, ForceForm::Conservative, 0.1, false);
+    let mut small_ratio = vec![];
+    for k in 0..=18 {
+        let phi = (5.0 * k as f64).to_radians();
+        let (s, c) = phi.sin_cos();
+        deform(&mut rotated, [c, -s, s, c]);
+        let f = forces(&mut l, &rotated).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max) / f_work;
+        let fs = forces(&mut small, &rotated).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max) / f_work;
+        worst = worst.max(f);
+        angles.push(5.0 * k as f64);
+        ratio.push(f);
+        small_ratio.push(fs);
+    }
+    // Links that a tension criterion on the link strain would break: any stretched link.
+    let stretched = rotated
+        .links
+        .pairs
+        .iter()
+        .zip(&rotated.links.length)
+        .filter(|(p, &len)| norm(sub(rotated.elements.position[p[1] as usize], rotated.elements.position[p[0] as usize])) - len > 1e-9 * len)
+        .count();
+    Ok(result(
+        "wave.rigid_rotation",
+        &format!(
+            "largest element force of a random block rotated rigidly by 0…90°, relative to the largest force under a 1e-4 strain (small-strain kinematics at 90°: {:.2e}; links stretched at 90°: {stretched})",
+            small_ratio.last().unwrap()
+        ),
+        "objectivity: a rigid rotation produces no force",
+        0.0,
+        worst,
+        worst,
+        1e-9,
+        vec![("angle".into(), angles), ("corotational".into(), ratio), ("small_strain".into(), small_ratio)],
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    fn check(id: &str) {
+        let case = super::super::registry().into_iter().find(|c| c.id == id).unwrap();
+        let r = (case.run)().unwrap();
+        println!("{id}: {} measured {:.3e} error {:.3e}", r.measures, r.measured, r.error);
+        assert!(r.passed, "{id}: {} — measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measures, r.measured, r.reference, r.error, r.tolerance);
+    }
+
+    #[test]
+    fn wave_patch() {
+        check("wave.patch");
+    }
+    #[test]
+    fn wave_two_disc() {
+        check("wave.two_disc");
+    }
+    #[test]
+    fn wave_momentum() {
+        check("wave.momentum");
+    }
+    #[test]
+    fn wave_energy() {
+        check("wave.energy");
+    }
+    #[test]
+    fn wave_rigid_rotation() {
+        check("wave.rigid_rotation");
+    }
+}
