@@ -8,6 +8,7 @@ use serde::Deserialize;
 use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
 use crate::error::{Error, Result};
 use crate::geom::Wall;
+use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, ForceForm, Gradient, PaperModulus};
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
 use crate::laws::Interaction;
 use crate::material::{Material, Plane};
@@ -184,12 +185,44 @@ pub struct GroupSpec {
 #[serde(deny_unknown_fields)]
 pub struct LawsSpec {
     pub element_springs: Option<ElementSpringsSpec>,
+    pub elastic_wave: Option<ElasticWaveSpec>,
 }
 
 impl Default for LawsSpec {
     fn default() -> Self {
-        LawsSpec { element_springs: Some(ElementSpringsSpec::default()) }
+        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), elastic_wave: None }
     }
+}
+
+/// `[laws.elastic_wave]`: the Suzuki–Hakuno continuum law on the links (docs/case-format-elastic-wave.md).
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ElasticWaveSpec {
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    #[serde(default = "corrected")]
+    pub gradient: Gradient,
+    #[serde(default = "conservative")]
+    pub force: ForceForm,
+    #[serde(default = "p_wave")]
+    pub modulus: PaperModulus,
+    #[serde(default = "hourglass")]
+    pub hourglass: f64,
+    #[serde(default = "yes")]
+    pub corotational: bool,
+}
+
+fn corrected() -> Gradient {
+    Gradient::Corrected
+}
+fn conservative() -> ForceForm {
+    ForceForm::Conservative
+}
+fn p_wave() -> PaperModulus {
+    PaperModulus::PWave
+}
+fn hourglass() -> f64 {
+    crate::laws::elastic_wave::DEFAULT_HOURGLASS
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -730,8 +763,18 @@ impl CaseFile {
                 laws.push(Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: es.kn, shear_ratio: es.shear_ratio, skin })));
             }
         }
+        if let Some(ew) = self.laws.elastic_wave.as_ref().filter(|ew| ew.enabled) {
+            if !(ew.hourglass >= 0.0 && ew.hourglass.is_finite()) {
+                return Err(Error::input("laws.elastic_wave.hourglass", ew.hourglass, "must be a finite number >= 0"));
+            }
+            if model.links.is_empty() {
+                return Err(Error::input("laws.elastic_wave", "no links", "the elastic-wave law acts on links: add a [links] table (gap_tolerance) that links the elements"));
+            }
+            let params = ElasticWaveParams { gradient: ew.gradient, force: ew.force, modulus: ew.modulus, hourglass: ew.hourglass, corotational: ew.corotational, normalise: true };
+            laws.push(Box::new(ElasticWave::new(&model, params)));
+        }
         if laws.is_empty() {
-            return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs)"));
+            return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs, laws.elastic_wave)"));
         }
 
         let group_names: Vec<String> = model.groups.names.clone();
@@ -890,6 +933,21 @@ duration = 0.01
             Err(e) => e.to_string(),
             Ok(()) => panic!("expected an error for\n{text}"),
         }
+    }
+
+    #[test]
+    fn elastic_wave_combines_with_element_springs_and_checks_its_keys() {
+        let text = GOOD.replace("[[stage]]", "[links]\ngap_tolerance = 0.01\n[laws.element_springs]\n[laws.elastic_wave]\nforce = \"paper\"\nhourglass = 0.2\n[[stage]]");
+        let p = CaseFile::from_toml(&text).unwrap().prepare().unwrap();
+        let names: Vec<&str> = p.sim.laws.iter().map(|l| l.name()).collect();
+        assert_eq!(names, ["element_springs", "elastic_wave"]);
+        assert!(p.sim.element_fields().iter().any(|(n, _)| n == "stress_xx"));
+        let msg = error_of(&text.replace("force = \"paper\"", "force = \"papr\""));
+        assert!(msg.starts_with("laws.elastic_wave.force") && msg.contains("did you mean `paper`"), "{msg}");
+        let msg = error_of(&text.replace("hourglass = 0.2", "hourglass = -1"));
+        assert!(msg.starts_with("laws.elastic_wave.hourglass"), "{msg}");
+        let msg = error_of(&text.replace("[links]\ngap_tolerance = 0.01\n", ""));
+        assert!(msg.starts_with("laws.elastic_wave"), "{msg}");
     }
 
     #[test]

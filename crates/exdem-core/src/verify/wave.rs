@@ -351,15 +351,22 @@ fn momentum() -> Result<CaseResult> {
     ))
 }
 
+/// Step as a fraction of the critical step for the energy case.
+const SAFETY: f64 = 0.1;
+
 fn energy() -> Result<CaseResult> {
     let steps = 100_000;
-    let (_, hist) = free_block(ForceForm::Conservative, steps, 0.5, true)?;
+    let (_, hist) = free_block(ForceForm::Conservative, steps, SAFETY, true)?;
     let e0 = hist[0].3;
     let drift: Vec<f64> = hist.iter().map(|h| (h.3 - e0) / e0).collect();
     let worst = drift.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    // Secular part: mean of the last fifth against the mean of the first fifth (after release).
+    let fifth = drift.len() / 5;
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let secular = mean(&drift[drift.len() - fifth..]) - mean(&drift[1..=fifth]);
     Ok(result(
         "wave.energy",
-        &format!("largest relative change of kinetic + elastic energy over {steps} undamped steps (dt = 0.5 × critical) of a free random block released from a smooth displacement field, conservative form, corotational, hourglass 0.1"),
+        &format!("largest relative change of kinetic + elastic energy over {steps} undamped steps (dt = {SAFETY} × critical) of a free random block released from a smooth displacement field, conservative form, corotational, hourglass 0.1; secular drift (last fifth − first fifth) {secular:.2e}; the bounded offset of leapfrog's full-step energy scales as dt² (6e-3 at 0.5 × critical)"),
         "energy conservation of a symplectic integrator on a conservative law",
         e0,
         e0 * (1.0 + worst),

@@ -27,7 +27,8 @@ use crate::geom::{add, perp, scale, sub, Vec2};
 use crate::model::Model;
 pub use star::Stars;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Gradient {
     /// g_ij = K_i⁻¹ d_ij.
     Corrected,
@@ -35,7 +36,8 @@ pub enum Gradient {
     Paper,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ForceForm {
     /// Pair forces from each element's stress: equal and opposite, energy-consistent.
     Conservative,
@@ -44,7 +46,8 @@ pub enum ForceForm {
 }
 
 /// The modulus multiplying ∇b in the paper form.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PaperModulus {
     /// λ + 2μ, what the 2-D Navier equation gives.
     PWave,
