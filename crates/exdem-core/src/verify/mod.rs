@@ -3,6 +3,7 @@
 
 pub mod dem;
 pub mod wave;
+pub mod wave_speed;
 
 use crate::error::Result;
 
@@ -32,6 +33,7 @@ pub fn registry() -> Vec<Case> {
     let mut cases = Vec::new();
     cases.extend(dem::cases());
     cases.extend(wave::cases());
+    cases.extend(wave_speed::cases());
     cases
 }
 

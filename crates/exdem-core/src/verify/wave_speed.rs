@@ -1,0 +1,246 @@
+//! Dynamics of the elastic-wave interaction: odd–even (hourglass) modes and wave speeds.
+
+use std::f64::consts::PI;
+
+use super::wave::{block, material, Packing};
+use super::{relative, result, Case, CaseResult};
+use crate::boundary::{BoundaryCondition, Prescription};
+use crate::error::Result;
+use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, DEFAULT_HOURGLASS};
+use crate::laws::{Dofs, Interaction};
+use crate::model::{dof, Model};
+use crate::simulation::Simulation;
+
+pub fn cases() -> Vec<Case> {
+    vec![Case { id: "wave.hourglass", run: hourglass }, Case { id: "wave.speeds", run: speeds }]
+}
+
+fn xorshift(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
+fn simulation(model: Model, params: ElasticWaveParams, conditions: Vec<BoundaryCondition>, safety: f64) -> Result<Simulation> {
+    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(ElasticWave::new(&model, params))];
+    let mut sim = Simulation::new(model, laws, conditions, [0.0, 0.0], 1.0)?;
+    let crit = sim.critical_step();
+    sim.dt = safety * crit.dt_critical;
+    Ok(sim)
+}
+
+fn hold(name: &str, elements: Vec<u32>, dofs: u8) -> BoundaryCondition {
+    BoundaryCondition { group: name.into(), elements, dofs, prescription: Prescription::Fixed }
+}
+
+/// ω of the zone-boundary (checkerboard) mode k·a1 = k·a2 = π of a hexagonal lattice, over the
+/// interior of a block where the stencil is complete, as a fraction of the block's ω_max.
+fn checkerboard_frequency(alpha: f64) -> Result<f64> {
+    let r = 0.05;
+    let model = block(material(0.3), Packing::Hexagonal, 60.0 * r, 52.0 * r, r, 0)?;
+    let e = &model.elements;
+    let n = e.len();
+    let (x0, z0) = (e.reference[0][0], e.reference[0][1]);
+    let mut v = Dofs::zeros(n);
+    for i in 0..n {
+        let [x, z] = e.reference[i];
+        let row = ((z - z0) / (3f64.sqrt() * r)).round() as i64;
+        let n1 = ((x - x0 - row as f64 * r) / (2.0 * r)).round() as i64;
+        let sign = if (n1 + row).rem_euclid(2) == 0 { 1.0 } else { -1.0 };
+        v.translation[i] = [sign * 0.6, sign * 0.8];
+    }
+    let params = ElasticWaveParams { hourglass: alpha, corotational: false, ..Default::default() };
+    let law = ElasticWave::new(&model, params.clone());
+    let mut y = Dofs::zeros(n);
+    law.add_stiffness_product(&model, &v, &mut y);
+    // Interior: the star and every neighbour's star complete (two rings away from the edge).
+    let full = |i: usize| law.stars().slots(i).len() == 6;
+    let inner: Vec<usize> = (0..n).filter(|&i| full(i) && law.stars().slots(i).all(|s| full(law.stars().neighbour[s] as usize))).collect();
+    let (mut work, mut mass) = (0.0, 0.0);
+    for &i in &inner {
+        work += v.translation[i][0] * y.translation[i][0] + v.translation[i][1] * y.translation[i][1];
+        mass += e.mass[i];
+    }
+    let mut sim = simulation(model, params, vec![], 1.0)?;
+    Ok((work / mass).max(0.0).sqrt() / sim.critical_step().omega_power)
+}
+
+fn hourglass() -> Result<CaseResult> {
+    let r = 0.05;
+    let model = block(material(0.3), Packing::Hexagonal, 16.0 * r, 14.0 * r, r, 0)?;
+    let e = &model.elements;
+    let n = e.len();
+    let (x0, z0) = (e.reference[0][0], e.reference[0][1]);
+    let (xmax, zmax) = e.reference.iter().fold((0.0f64, 0.0f64), |m, p| (m.0.max(p[0]), m.1.max(p[1])));
+    let ring: Vec<u32> = (0..n as u32)
+        .filter(|&i| {
+            let p = e.reference[i as usize];
+            p[0] < x0 + 2.5 * r || p[0] > xmax - 2.5 * r || p[1] < z0 + 0.5 * r || p[1] > zmax - 0.5 * r
+        })
+        .collect();
+    let free: Vec<usize> = (0..n).filter(|i| !ring.contains(&(*i as u32))).collect();
+    let (w_plain, w_hg) = (checkerboard_frequency(0.0)?, checkerboard_frequency(DEFAULT_HOURGLASS)?);
+    // Noise in the velocity of every free element; track the largest displacement.
+    let run = |alpha: f64, steps: usize| -> Result<Vec<f64>> {
+        let params = ElasticWaveParams { hourglass: alpha, ..Default::default() };
+        let mut sim = simulation(model.clone(), params, vec![hold("ring", ring.clone(), dof::X | dof::Z | dof::ROT)], 0.5)?;
+        let mut rnd = xorshift(0x1234_5678_9ABC_DEF1);
+        for &i in &free {
+            sim.model.elements.velocity[i] = [1e-4 * rnd(), 1e-4 * rnd()];
+        }
+        let mut amplitude = Vec::new();
+        let mut worst: f64 = 0.0;
+        for k in 0..steps {
+            sim.step()?;
+            let e = &sim.model.elements;
+            for &i in &free {
+                let u = e.displacement(i);
+                worst = worst.max(u[0].abs().max(u[1].abs()));
+            }
+            if (k + 1) % (steps / 100) == 0 {
+                amplitude.push(worst);
+                worst = 0.0;
+            }
+        }
+        Ok(amplitude)
+    };
+    let steps = 1_000_000;
+    let with = run(0.1, steps)?;
+    let without = run(0.0, steps / 10)?;
+    let growth = |a: &[f64]| a[a.len() - 10..].iter().cloned().fold(0.0, f64::max) / a[..10].iter().cloned().fold(0.0, f64::max);
+    let (g_with, g_without) = (growth(&with), growth(&without));
+    Ok(result(
+        "wave.hourglass",
+        &format!(
+            "growth of the largest displacement (last tenth / first tenth) over {steps} steps from a noisy velocity field in a hexagonal block with a fixed outer ring, hourglass α = 0.1 (α = 0: {g_without:.2} over {} steps); checkerboard (k·a1 = k·a2 = π) frequency / ω_max over the interior: α = 0 {w_plain:.2e} (zero-energy mode), α = 0.1 {w_hg:.3}",
+            steps / 10,
+        ),
+        "an undamped linear system with no zero-energy mode stays bounded (energy conservation)",
+        1.0,
+        g_with,
+        // Both halves must hold: the mode is zero-energy without control, and does not grow with it.
+        if w_plain < 1e-6 && w_hg > 0.01 { g_with - 1.0 } else { f64::INFINITY },
+        1.0,
+        vec![("with".into(), with), ("without".into(), without), ("omega_ratio".into(), vec![w_plain, w_hg])],
+    ))
+}
+
+/// Speed (m/s), theory and elements per wavelength of a free–free standing wave of `modes` half
+/// wavelengths over a strip, polarisation `c` (0: P, displacement along x; 1: S, along z).
+/// `plane`: the other displacement component of every element held (plane-wave kinematics, no
+/// boundary layer); else only the top and bottom elements (rollers).
+fn standing_wave(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool) -> Result<(f64, f64, f64)> {
+    let (w, h, r, alpha) = (1.6, 0.12, 0.01, DEFAULT_HOURGLASS);
+    let model = block(material(nu), packing, w, h, r, 21)?;
+    let e = &model.elements;
+    let bottom = (0..e.len()).map(|i| e.reference[i][1] - e.radius[i]).fold(f64::INFINITY, f64::min);
+    let top = (0..e.len()).map(|i| e.reference[i][1] + e.radius[i]).fold(f64::NEG_INFINITY, f64::max);
+    let rollers: Vec<u32> = (0..e.len() as u32)
+        .filter(|&i| {
+            let (z, ri) = (e.reference[i as usize][1], e.radius[i as usize]);
+            plane || z - ri < bottom + 0.5 * r || z + ri > top - 0.5 * r
+        })
+        .collect();
+    let mode = |x: f64| (modes * PI * x / w).cos();
+    let bc = hold("rollers", rollers, if c == 0 { dof::Z } else { dof::X });
+    let mut sim = simulation(model, ElasticWaveParams { hourglass: alpha, ..Default::default() }, vec![bc], 0.5)?;
+    for i in 0..sim.model.elements.len() {
+        let x = sim.model.elements.reference[i][0];
+        sim.model.elements.position[i][c] += 1e-6 * mode(x);
+    }
+    let q = |sim: &Simulation| {
+        let e = &sim.model.elements;
+        (0..e.len()).map(|i| e.mass[i] * e.displacement(i)[c] * mode(e.reference[i][0])).sum::<f64>()
+    };
+    let mat = material(nu);
+    let modulus = if c == 0 { mat.p_wave_modulus(sim.model.plane) } else { mat.shear_modulus() };
+    let c0 = (modulus / mat.density).sqrt();
+    let period = 2.0 * w / modes / c0;
+    let steps = (3.0 * period / sim.dt) as usize;
+    let (mut crossings, mut prev) = (Vec::new(), (0.0, q(&sim)));
+    for _ in 0..steps {
+        sim.step()?;
+        let now = (sim.time, q(&sim));
+        if prev.1 * now.1 < 0.0 {
+            crossings.push(prev.0 + (now.0 - prev.0) * prev.1 / (prev.1 - now.1));
+        }
+        prev = now;
+    }
+    if crossings.len() < 2 {
+        return Err(crate::error::Error::input("wave.speeds", format!("{packing:?} ν = {nu}"), "the standing wave did not oscillate"));
+    }
+    let omega = PI * (crossings.len() - 1) as f64 / (crossings[crossings.len() - 1] - crossings[0]);
+    let speed = omega * w / (modes * PI);
+    let epw = 2.0 * w / modes / (2.0 * r);
+    Ok((speed, c0, epw))
+}
+
+fn speeds() -> Result<CaseResult> {
+    let (mut label, mut measured, mut error) = (vec![], vec![], vec![]);
+    let mut worst: (f64, f64, f64) = (0.0, 0.0, 0.0);
+    let mut rows = Vec::new();
+    for (p, packing) in [Packing::Hexagonal, Packing::Random].into_iter().enumerate() {
+        for (k, nu) in [0.0, 0.25, 0.33, 0.45].into_iter().enumerate() {
+            for c in 0..2 {
+                let (v, c0, _) = standing_wave(packing, nu, c, 1.0, true)?;
+                let err = relative(v, c0);
+                if err >= worst.2 {
+                    worst = (c0, v, err);
+                }
+                rows.push(format!("{packing:?} ν={nu} {}: {:.4}", if c == 0 { "P" } else { "S" }, v / c0));
+                label.push((p * 8 + k * 2 + c) as f64);
+                measured.push(v / c0);
+                error.push(err);
+            }
+        }
+    }
+    // Dispersion on the hexagonal block: P speed against elements per wavelength.
+    let (mut epw, mut ratio) = (vec![], vec![]);
+    for modes in [1.0, 4.0, 8.0, 12.0, 16.0, 24.0] {
+        let (v, c0, n) = standing_wave(Packing::Hexagonal, 0.25, 0, modes, true)?;
+        epw.push(n);
+        ratio.push(v / c0);
+    }
+    // The same strip with only the top and bottom elements on rollers: the boundary layer.
+    let rollers: Vec<f64> = (0..2).map(|c| standing_wave(Packing::Hexagonal, 0.25, c, 1.0, false).map(|(v, c0, _)| v / c0)).collect::<Result<_>>()?;
+    Ok(result(
+        "wave.speeds",
+        &format!("largest relative error of P and S speeds (free–free standing wave over a 1.6 m strip, 160 elements per wavelength, plane-wave kinematics: the other displacement component held, conservative form, corrected gradient, α = 0.1; speed / theory: {})", rows.join(", ")),
+        "plane-strain theory √((λ+2μ)/ρ), √(μ/ρ)",
+        worst.0,
+        worst.1,
+        worst.2,
+        0.01,
+        vec![("variant".into(), label), ("speed_ratio".into(), measured), ("error".into(), error), ("epw".into(), epw), ("epw_ratio".into(), ratio), ("rollers_hex_nu025".into(), rollers)],
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    fn check(id: &str) {
+        let case = super::super::registry().into_iter().find(|c| c.id == id).unwrap();
+        let r = (case.run)().unwrap();
+        println!("{id}: {} measured {:.4e} error {:.3e} series {:?}", r.measures, r.measured, r.error, r.series.iter().find(|s| s.0 == "epw_ratio" || s.0 == "omega_ratio"));
+        assert!(r.passed, "{id}: {} — measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measures, r.measured, r.reference, r.error, r.tolerance);
+    }
+
+    #[test]
+    fn wave_hourglass() {
+        check("wave.hourglass");
+    }
+    /// The registered case also covers the random packing, where the target is not met (see
+    /// docs/verification.md); this test holds the hexagonal half to it.
+    #[test]
+    fn speeds_on_the_hexagonal_packing_are_within_one_percent() {
+        {
+            let hex: Vec<_> = (0..2).flat_map(|c| [0.0, 0.45].map(|nu| super::standing_wave(super::Packing::Hexagonal, nu, c, 1.0, true).unwrap())).collect();
+            for (v, c0, _) in hex {
+                assert!((v / c0 - 1.0).abs() < 0.01, "speed ratio {}", v / c0);
+            }
+        }
+    }
+}
