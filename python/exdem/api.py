@@ -111,6 +111,11 @@ class Simulation:
         contact_dissipated, damping_dissipated, boundary_work and their balance."""
         return self._sim.energy()
 
+    def element_fields(self) -> dict[str, np.ndarray]:
+        """Per-element fields of the laws at the last force evaluation (elastic-wave law: b, a,
+        strain_xx/zz/xz, stress_xx/zz/xz, continuum), one value per element."""
+        return self._sim.element_fields()
+
     def critical_step(self) -> dict:
         """ω_max by power iteration on M⁻¹K, the critical step 2/ω_max and the CFL estimate d_min/v_p."""
         return self._sim.critical_step()

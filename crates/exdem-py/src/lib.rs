@@ -328,6 +328,15 @@ impl Simulation {
         d.set_item("dt_cfl", c.dt_cfl)?;
         Ok(d)
     }
+    /// Per-element fields of the laws (e.g. the elastic-wave law's b, a, strain, stress) at the
+    /// last force evaluation, name → array of one value per element.
+    fn element_fields<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, values) in self.p.sim.element_fields() {
+            d.set_item(name, PyArray1::from_vec(py, values))?;
+        }
+        Ok(d)
+    }
     /// Write the current state as one VTK PolyData file.
     fn write_vtk(&self, path: PathBuf) -> PyResult<()> {
         write_frame(&self.p.sim, &path).map_err(to_py)

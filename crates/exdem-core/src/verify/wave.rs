@@ -20,6 +20,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.momentum", run: momentum },
         Case { id: "wave.energy", run: energy },
         Case { id: "wave.rigid_rotation", run: rigid_rotation },
+        Case { id: "wave.free_surface", run: free_surface },
     ]
 }
 
@@ -424,6 +425,53 @@ fn rigid_rotation() -> Result<CaseResult> {
     ))
 }
 
+/// Resultant x-force on the elements right of the middle of a uniformly strained free block,
+/// against σ_xx H l, the traction the cut must carry.
+fn half_block_resultant(model: &Model, form: ForceForm, h: f64) -> f64 {
+    let mut l = law(model, Gradient::Corrected, form, 0.1, false);
+    let f = forces(&mut l, model);
+    let e = &model.elements;
+    let mid = e.reference.iter().map(|p| p[0]).fold(0.0, f64::max) / 2.0;
+    let sum: f64 = (0..e.len()).filter(|&i| e.reference[i][0] > mid).map(|i| f.translation[i][0]).sum();
+    let sigma = l.state().iter().map(|s| s.stress[0]).fold(0.0, f64::max);
+    -sum / (sigma * h * model.depth)
+}
+
+fn free_surface() -> Result<CaseResult> {
+    let (w, h, r) = (0.8, 0.4, 0.02);
+    let mut model = block(material(0.25), Packing::Hexagonal, w, h, r, 0)?;
+    deform(&mut model, [1.0 + 1e-4, 0.0, 0.0, 1.0 + 0.5e-4]);
+    let e = &model.elements;
+    let height = (0..e.len()).map(|i| e.reference[i][1] + e.radius[i]).fold(0.0, f64::max);
+    let carried: Vec<f64> = [ForceForm::Conservative, ForceForm::Paper].into_iter().map(|form| half_block_resultant(&model, form, height)).collect();
+    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Corrected, ForceForm::Conservative, 0.1, true))];
+    let mut sim = Simulation::new(model, laws, vec![], [0.0, 0.0], 1.0)?;
+    sim.dt = 0.5 * sim.critical_step().dt_critical;
+    sim.damping = crate::simulation::Damping { mass_proportional: 0.0, local: 0.7 };
+    let largest_stress = |sim: &Simulation| sim.element_fields().iter().filter(|(n, _)| n.starts_with("stress")).flat_map(|(_, v)| v.iter().map(|x| x.abs())).fold(0.0, f64::max);
+    let initial = largest_stress(&sim);
+    let (mut step, mut stress) = (vec![], vec![]);
+    for k in 0..40 {
+        sim.run(50)?;
+        step.push((50 * (k + 1)) as f64);
+        stress.push(largest_stress(&sim) / initial);
+    }
+    let last = *stress.last().unwrap();
+    Ok(result(
+        "wave.free_surface",
+        &format!(
+            "largest element stress after 2000 locally damped steps of a free hexagonal block released from a uniform strain, relative to the initial stress (conservative form); resultant on half the block / σ_xx H l at release: conservative {:.4}, paper form {:.4}",
+            carried[0], carried[1]
+        ),
+        "a body with free edges carries no stress at rest",
+        0.0,
+        last,
+        last,
+        1e-3,
+        vec![("step".into(), step), ("stress".into(), stress), ("carried".into(), carried)],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     fn check(id: &str) {
@@ -448,6 +496,10 @@ mod tests {
     #[test]
     fn wave_energy() {
         check("wave.energy");
+    }
+    #[test]
+    fn wave_free_surface() {
+        check("wave.free_surface");
     }
     #[test]
     fn wave_rigid_rotation() {

@@ -12,7 +12,11 @@ use crate::model::{dof, Model};
 use crate::simulation::Simulation;
 
 pub fn cases() -> Vec<Case> {
-    vec![Case { id: "wave.hourglass", run: hourglass }, Case { id: "wave.speeds", run: speeds }]
+    vec![
+        Case { id: "wave.hourglass", run: hourglass },
+        Case { id: "wave.speeds", run: speeds },
+        Case { id: "wave.convergence", run: convergence },
+    ]
 }
 
 fn xorshift(seed: u64) -> impl FnMut() -> f64 {
@@ -134,7 +138,12 @@ fn hourglass() -> Result<CaseResult> {
 /// `plane`: the other displacement component of every element held (plane-wave kinematics, no
 /// boundary layer); else only the top and bottom elements (rollers).
 fn standing_wave(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool) -> Result<(f64, f64, f64)> {
-    let (w, h, r, alpha) = (1.6, 0.12, 0.01, DEFAULT_HOURGLASS);
+    standing_wave_sized(packing, nu, c, modes, plane, 0.01)
+}
+
+/// The same on a 1.6 m strip of elements of radius r, 12 r high.
+fn standing_wave_sized(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool, r: f64) -> Result<(f64, f64, f64)> {
+    let (w, h, alpha) = (1.6, 12.0 * r, DEFAULT_HOURGLASS);
     let model = block(material(nu), packing, w, h, r, 21)?;
     let e = &model.elements;
     let bottom = (0..e.len()).map(|i| e.reference[i][1] - e.radius[i]).fold(f64::INFINITY, f64::min);
@@ -219,6 +228,33 @@ fn speeds() -> Result<CaseResult> {
     ))
 }
 
+/// Frequency error of a fixed standing wave (λ = 0.8 m) against element size on hexagonal
+/// strips; the observed order is the slope of log error against log size.
+fn convergence() -> Result<CaseResult> {
+    let (mut size, mut err) = (vec![], vec![]);
+    for r in [0.04, 0.02, 0.01, 0.005] {
+        let (v, c0, _) = standing_wave_sized(Packing::Hexagonal, 0.25, 0, 4.0, true, r)?;
+        size.push(2.0 * r);
+        err.push(relative(v, c0));
+    }
+    let k = size.len();
+    let order = (err[k - 1] / err[k - 2]).ln() / (size[k - 1] / size[k - 2]).ln();
+    Ok(result(
+        "wave.convergence",
+        &format!(
+            "observed order of the frequency error of a P standing wave (λ = 0.8 m, free–free strip, plane-wave kinematics, ν = 0.25) between the two finest element sizes; errors {:?} at d = {:?} m",
+            err.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>(),
+            size
+        ),
+        "second-order central differences: error ∝ (kd)²",
+        2.0,
+        order,
+        (order - 2.0).abs(),
+        0.2,
+        vec![("size".into(), size), ("error".into(), err)],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     fn check(id: &str) {
@@ -228,6 +264,10 @@ mod tests {
         assert!(r.passed, "{id}: {} — measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measures, r.measured, r.reference, r.error, r.tolerance);
     }
 
+    #[test]
+    fn wave_convergence() {
+        check("wave.convergence");
+    }
     #[test]
     fn wave_hourglass() {
         check("wave.hourglass");
