@@ -85,16 +85,23 @@ impl Default for ElasticWaveParams {
 /// speeds at order (kd)²).
 pub const DEFAULT_HOURGLASS: f64 = 0.1;
 
+/// What stage 2 reads of every neighbour, packed in one cache line.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Kinematics {
+    /// ∇u = F − I as [xx, xz, zx, zz], H_ab = ∂u_a/∂X_b.
+    grad: [f64; 4],
+    /// First Piola stress P = R σ̃ (Pa), same layout.
+    piola: [f64; 4],
+}
+
 /// Strain state of one element after stage 1.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ElementState {
-    /// ∇u = F − I as [xx, xz, zx, zz], H_ab = ∂u_a/∂X_b.
-    pub grad: [f64; 4],
-    /// First Piola stress P = R σ̃ (Pa), same layout.
-    pub piola: [f64; 4],
     /// cos and sin of the polar rotation.
     pub rotation: [f64; 2],
-    /// Volume change b and rotation a (the polar angle when corotational).
+    /// Volume change b and rotation a (the polar angle when corotational; computed only where
+    /// the paper force form needs it, else on output).
     pub b: f64,
     pub a: f64,
     /// Strain and stress in global axes, [xx, zz, xz] (tensor shear).
@@ -118,6 +125,7 @@ pub struct ElasticWave {
     paper_modulus: Vec<f64>,
     /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
     held: Vec<bool>,
+    kinematics: Vec<Kinematics>,
     state: Vec<ElementState>,
     elastic: f64,
 }
@@ -155,6 +163,7 @@ impl ElasticWave {
             mu,
             paper_modulus,
             held: vec![false; n],
+            kinematics: vec![Kinematics::default(); n],
             state: vec![ElementState::default(); n],
             elastic: 0.0,
         }
@@ -181,12 +190,14 @@ impl ElasticWave {
     }
 
     /// Stage 1: ∇u, polar rotation, b, a, strain and stress of every element for displacements `u`.
-    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, state: &mut [ElementState]) {
+    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, kin: &mut [Kinematics], state: &mut [ElementState]) {
         let stars = &self.stars;
-        state.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
-            for (k, st) in out.iter_mut().enumerate() {
+        let angle = self.params.force == ForceForm::Paper;
+        kin.par_chunks_mut(CHUNK).zip(state.par_chunks_mut(CHUNK)).enumerate().for_each(|(chunk, (kin, out))| {
+            for (k, (kn, st)) in kin.iter_mut().zip(out.iter_mut()).enumerate() {
                 let i = chunk * CHUNK + k;
                 *st = ElementState { rotation: [1.0, 0.0], ..ElementState::default() };
+                *kn = Kinematics::default();
                 if self.held[i] || !stars.continuum[i] {
                     continue;
                 }
@@ -198,14 +209,15 @@ impl ElasticWave {
                     h = [h[0] + du[0] * g[0], h[1] + du[0] * g[1], h[2] + du[1] * g[0], h[3] + du[1] * g[1]];
                 }
                 let (rot, eps, a) = if corotational {
-                    let f = [1.0 + h[0], h[1], h[2], 1.0 + h[3]];
-                    let theta = (f[2] - f[1]).atan2(f[0] + f[3]);
-                    let (s, c) = theta.sin_cos();
+                    // tan θ = (F_zx − F_xz) / (F_xx + F_zz) makes Rᵀ F symmetric.
+                    let (y, x) = (h[2] - h[1], 2.0 + h[0] + h[3]);
+                    let norm = (x * x + y * y).sqrt();
+                    let (c, s) = (x / norm, y / norm);
                     // U = Rᵀ F − I, symmetric by construction of θ; computed from H to keep small strains exact.
                     let uxx = c * h[0] + s * h[2] + (c - 1.0);
                     let uzz = -s * h[1] + c * h[3] + (c - 1.0);
                     let uxz = 0.5 * ((c * h[1] + s * (1.0 + h[3])) + (-s * (1.0 + h[0]) + c * h[2]));
-                    ([c, s], [uxx, uzz, uxz], theta)
+                    ([c, s], [uxx, uzz, uxz], if angle { s.atan2(c) } else { 0.0 })
                 } else {
                     ([1.0, 0.0], [h[0], h[3], 0.5 * (h[1] + h[2])], 0.5 * (h[2] - h[1]))
                 };
@@ -213,9 +225,8 @@ impl ElasticWave {
                 let tr = eps[0] + eps[1];
                 let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
                 let [c, s] = rot;
+                *kn = Kinematics { grad: h, piola: [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]] };
                 *st = ElementState {
-                    grad: h,
-                    piola: [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]],
                     rotation: rot,
                     b: tr,
                     a,
@@ -228,7 +239,7 @@ impl ElasticWave {
     }
 
     /// Stage 2: add the forces of the strain state to `out`; returns the hourglass energy.
-    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), state: &[ElementState], out: &mut [Vec2]) -> f64 {
+    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), kin: &[Kinematics], state: &[ElementState], out: &mut [Vec2]) -> f64 {
         let stars = &self.stars;
         let (form, alpha) = (self.params.force, self.params.hourglass);
         let parts: Vec<f64> = out
@@ -238,21 +249,21 @@ impl ElasticWave {
                 let mut hourglass = 0.0;
                 for (k, f) in out.iter_mut().enumerate() {
                     let i = chunk * CHUNK + k;
-                    let si = &state[i];
+                    let (si, ki) = (&state[i], &kin[i]);
                     let (wi, ui) = (self.weight[i], u(i));
                     let mut fi = [0.0; 2];
                     for s in stars.slots(i) {
                         let j = stars.neighbour[s] as usize;
-                        let sj = &state[j];
+                        let kj = &kin[j];
                         let g = stars.g[s];
                         match form {
                             ForceForm::Conservative => {
                                 let gj = stars.g[stars.reverse[s] as usize];
-                                let (pi, pj) = (mat_vec(&si.piola, g), mat_vec(&sj.piola, gj));
+                                let (pi, pj) = (mat_vec(&ki.piola, g), mat_vec(&kj.piola, gj));
                                 fi = add(fi, sub(scale(pi, wi), scale(pj, self.weight[j])));
                             }
                             ForceForm::Paper => {
-                                let [c, sn] = si.rotation;
+                                let (sj, [c, sn]) = (&state[j], si.rotation);
                                 let gr = [c * g[0] - sn * g[1], sn * g[0] + c * g[1]];
                                 let p = self.paper_modulus[i] * (sj.b - si.b);
                                 let q = 2.0 * self.mu[i] * (sj.a - si.a);
@@ -261,11 +272,11 @@ impl ElasticWave {
                         }
                         if alpha > 0.0 {
                             let (d, du) = (stars.d[s], sub(u(j), ui));
-                            let ei = sub(du, mat_vec(&si.grad, d));
-                            let ej = sub(du, mat_vec(&sj.grad, d));
-                            let (ki, kj) = (stars.k_hourglass[i], stars.k_hourglass[j]);
-                            fi = add(fi, add(scale(ei, ki), scale(ej, kj)));
-                            hourglass += 0.5 * ki * (ei[0] * ei[0] + ei[1] * ei[1]);
+                            let ei = sub(du, mat_vec(&ki.grad, d));
+                            let ej = sub(du, mat_vec(&kj.grad, d));
+                            let (hi, hj) = (stars.k_hourglass[i], stars.k_hourglass[j]);
+                            fi = add(fi, add(scale(ei, hi), scale(ej, hj)));
+                            hourglass += 0.5 * hi * (ei[0] * ei[0] + ei[1] * ei[1]);
                         }
                     }
                     *f = add(*f, fi);
@@ -285,12 +296,12 @@ impl Interaction for ElasticWave {
     fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {
         let e = &model.elements;
         let u = |i: usize| sub(e.position[i], e.reference[i]);
-        let mut state = std::mem::take(&mut self.state);
-        self.strain_stage(&u, self.params.corotational, &mut state);
-        let hourglass = self.force_stage(&u, &state, &mut out.translation);
+        let (mut kin, mut state) = (std::mem::take(&mut self.kinematics), std::mem::take(&mut self.state));
+        self.strain_stage(&u, self.params.corotational, &mut kin, &mut state);
+        let hourglass = self.force_stage(&u, &kin, &state, &mut out.translation);
         let stored: Vec<f64> = state.par_chunks(CHUNK).map(|c| c.iter().map(|s| s.energy).sum()).collect();
         self.elastic = stored.iter().sum::<f64>() + hourglass;
-        self.state = state;
+        (self.kinematics, self.state) = (kin, state);
     }
 
     fn energy(&self) -> LawEnergy {
@@ -300,11 +311,12 @@ impl Interaction for ElasticWave {
     /// The small-strain operator applied to v: exact at the reference state (the conservative
     /// form is linear in u there); about a deformed state it leaves out the geometric stiffness.
     fn add_stiffness_product(&self, _model: &Model, v: &Dofs, y: &mut Dofs) {
-        let mut state = vec![ElementState::default(); self.state.len()];
+        let n = self.state.len();
+        let (mut kin, mut state) = (vec![Kinematics::default(); n], vec![ElementState::default(); n]);
         let u = |i: usize| v.translation[i];
-        self.strain_stage(&u, false, &mut state);
-        let mut f = vec![[0.0; 2]; state.len()];
-        self.force_stage(&u, &state, &mut f);
+        self.strain_stage(&u, false, &mut kin, &mut state);
+        let mut f = vec![[0.0; 2]; n];
+        self.force_stage(&u, &kin, &state, &mut f);
         for (yi, fi) in y.translation.iter_mut().zip(&f) {
             *yi = sub(*yi, *fi);
         }
@@ -330,7 +342,11 @@ impl Interaction for ElasticWave {
     fn element_fields(&self, out: &mut Vec<(String, Vec<f64>)>) {
         let field = |name: &str, f: &dyn Fn(&ElementState) -> f64| (name.to_string(), self.state.iter().map(f).collect());
         out.push(field("b", &|s| s.b));
-        out.push(field("a", &|s| s.a));
+        if self.params.corotational {
+            out.push(field("a", &|s| s.rotation[1].atan2(s.rotation[0])));
+        } else {
+            out.push(field("a", &|s| s.a));
+        }
         out.push(field("strain_xx", &|s| s.strain[0]));
         out.push(field("strain_zz", &|s| s.strain[1]));
         out.push(field("strain_xz", &|s| s.strain[2]));
