@@ -116,6 +116,10 @@ class Simulation:
         strain_xx/zz/xz, stress_xx/zz/xz, continuum), one value per element."""
         return self._sim.element_fields()
 
+    def unbalanced_ratio(self) -> float:
+        """Σ|F + m g| / Σ|m g| over free dofs: 0 at static equilibrium."""
+        return self._sim.unbalanced_ratio()
+
     def critical_step(self) -> dict:
         """ω_max by power iteration on M⁻¹K, the critical step 2/ω_max and the CFL estimate d_min/v_p."""
         return self._sim.critical_step()

@@ -257,7 +257,7 @@ impl Simulation {
         if self.elastic_origin.is_none() {
             self.elastic_origin = Some(self.laws.iter().map(|l| l.energy().elastic).sum());
         }
-        self.share_tied_forces();
+        Self::share_tied(&self.ties, &self.model.elements, &mut self.forces);
         self.viscous.fill_zero();
         let beta = self.damping.stiffness_proportional;
         if beta > 0.0 {
@@ -272,25 +272,24 @@ impl Simulation {
             for m in self.viscous.rotation.iter_mut() {
                 *m *= -beta;
             }
+            Self::share_tied(&self.ties, &self.model.elements, &mut self.viscous);
         }
         self.evaluated = true;
     }
 
-    /// Tied elements share their total force in proportion to their masses, so that with equal
-    /// velocities they keep equal accelerations.
-    fn share_tied_forces(&mut self) {
-        let e = &self.model.elements;
-        for &[a, b] in &self.ties {
+    /// Tied elements share their total force in proportion to their masses (moments in proportion
+    /// to their inertias), so that with equal velocities they keep equal accelerations.
+    fn share_tied(ties: &[[u32; 2]], e: &crate::model::Elements, f: &mut Dofs) {
+        for &[a, b] in ties {
             let (a, b) = (a as usize, b as usize);
-            let (fa, fb) = (self.forces.translation[a], self.forces.translation[b]);
-            let (sa, sb) = (e.mass[a] / (e.mass[a] + e.mass[b]), e.mass[b] / (e.mass[a] + e.mass[b]));
-            let total = add(fa, fb);
-            self.forces.translation[a] = scale(total, sa);
-            self.forces.translation[b] = scale(total, sb);
-            let (ia, ib) = (e.inertia[a] / (e.inertia[a] + e.inertia[b]), e.inertia[b] / (e.inertia[a] + e.inertia[b]));
-            let moment = self.forces.rotation[a] + self.forces.rotation[b];
-            self.forces.rotation[a] = moment * ia;
-            self.forces.rotation[b] = moment * ib;
+            let total = add(f.translation[a], f.translation[b]);
+            let sa = e.mass[a] / (e.mass[a] + e.mass[b]);
+            f.translation[a] = scale(total, sa);
+            f.translation[b] = scale(total, 1.0 - sa);
+            let moment = f.rotation[a] + f.rotation[b];
+            let ia = e.inertia[a] / (e.inertia[a] + e.inertia[b]);
+            f.rotation[a] = moment * ia;
+            f.rotation[b] = moment * (1.0 - ia);
         }
     }
 

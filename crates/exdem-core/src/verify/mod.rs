@@ -2,6 +2,7 @@
 //! much it differs. `exdem verify` runs them; `cargo test` runs them too (tests at the bottom).
 
 pub mod dem;
+pub mod seismic;
 pub mod wave;
 pub mod wave_speed;
 
@@ -34,6 +35,7 @@ pub fn registry() -> Vec<Case> {
     cases.extend(dem::cases());
     cases.extend(wave::cases());
     cases.extend(wave_speed::cases());
+    cases.extend(seismic::cases());
     cases
 }
 
