@@ -116,6 +116,53 @@ def _(r, ax):
     ax.legend(loc="upper right")
 
 
+@plot("seismic.column_f1")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["surface_displacement"] * 1e3)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("surface displacement (mm)")
+    ax.set_title(f"20 m column, free vibration: f₁ = {r['measured']:.4f} Hz (V_s/4H = 2.5 Hz)")
+
+
+@plot("seismic.column_transfer")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["frequency"], s["closed_form"], "k-", label="closed form 1/|cos kH|")
+    ax.plot(s["frequency"], s["measured"], "r--", label="exdem (elastic-wave law)")
+    for k in (1, 3, 5):
+        ax.axvline(2.5 * k, color="0.8", lw=0.8)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("|surface / base|")
+    ax.set_title(f"Transfer function, Rayleigh ζ = 5 %: max difference {r['error'] * 100:.1f} % of the peak")
+    ax.legend()
+
+
+@plot("seismic.absorbing_base")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["energy_left"] * 100)
+    ax.axhline(5, color="r", ls=":", label="5 % limit")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("energy left in the column (%)")
+    ax.set_title(f"S pulse through a Lysmer base: {r['measured'] * 100:.1f} % reflected")
+    ax.legend()
+
+
+@plot("seismic.gravity")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["szz_ratio"], s["depth"], ".", ms=2, label="σ_zz / ρgz")
+    ax.plot(s["k0_ratio"], s["depth"], ".", ms=2, label="(σ_xx/σ_zz) / K0")
+    ax.axvline(1.0, color="k", lw=0.8)
+    ax.invert_yaxis()
+    ax.set_xlabel("measured / theory")
+    ax.set_ylabel("depth (m)")
+    w = s["worst"]
+    ax.set_title(f"Gravity stage: σ_zz within {w[0] * 100:.2f} %, K0 within {w[1] * 100:.2f} %")
+    ax.legend()
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:
