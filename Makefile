@@ -18,7 +18,7 @@ build: $(STAMP)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet
 
 demo: build
-	$(PY) examples/granular_column/run.py --out $(OUT)/granular_column
+	$(PY) examples/site_response/run.py --out $(OUT)/site_response
 
 test: build
 	cargo test --release --workspace --exclude exdem-py

@@ -142,3 +142,21 @@ def test_recurrence_matrices_match_scipy_expm():
                 ours = np.column_stack([s @ phi[k] @ np.linalg.inv(s), s @ g0[k] * w * w, s @ g1[k] * w * w])
                 ref = np.column_stack([s @ e[:2, :2] @ np.linalg.inv(s), s @ (e[:2, 2] - e[:2, 3]) * w * w, s @ e[:2, 3] * w * w])
                 assert np.max(np.abs(ours - ref)) <= 1e-11 * max(1.0, np.abs(ref).max()), (dt, zeta, t)
+
+
+def test_layered_transfer_of_one_layer_is_the_closed_form_and_layers_stack():
+    from exdem.spectra import layered_transfer
+
+    f = np.linspace(0.1, 14.0, 300)
+    h, vs, rho = 20.0, 200.0, 1800.0
+    alpha, beta = 1.309, 1.06e-3
+    w = 2 * np.pi * f
+    k = np.sqrt(rho * (w * w - 1j * w * alpha) / (rho * vs * vs * (1 + 1j * w * beta)))
+    np.testing.assert_allclose(layered_transfer(f, [(h, vs, rho)], alpha, beta), np.abs(1 / np.cos(k * h)), rtol=1e-12)
+    # Two identical layers of half the thickness are the same column.
+    np.testing.assert_allclose(layered_transfer(f, [(h / 2, vs, rho)] * 2, alpha, beta), layered_transfer(f, [(h, vs, rho)], alpha, beta), rtol=1e-10)
+    # A soft layer over a stiff one resonates between the all-soft column (V_s/4H) and the soft layer on rigid ground.
+    fine = np.linspace(0.5, 5.0, 4000)
+    two = layered_transfer(fine, [(6.0, 150.0, 1800.0), (9.0, 300.0, 2000.0)], 1e-4, 0.0)
+    f1 = fine[np.argmax(two)]
+    assert 150 / (4 * 15) < f1 < 150 / (4 * 6)

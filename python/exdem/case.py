@@ -16,7 +16,7 @@ import numpy as np
 
 from ._core import InputError
 
-MOTION_KEYS = {"fema_p695", "component", "file", "unit", "pga", "scale", "baseline", "bandpass", "start", "duration"}
+MOTION_KEYS = {"fema_p695", "component", "file", "unit", "pga", "scale", "baseline", "bandpass", "start", "duration", "delay"}
 
 
 def _plain(value: Any) -> Any:
@@ -39,7 +39,9 @@ def motion_from_spec(spec: Mapping[str, Any], field: str, base: Path):
     .AT2, or .csv with ``unit``), relative to the case file. Processing, in this order:
     ``baseline`` (``"polynomial"`` default, ``"linear"``, ``"mean"`` or ``"none"``), ``bandpass =
     [f_low, f_high]`` (Hz, either may be 0 for none), a window ``start`` / ``duration`` (s), then
-    ``pga`` (target peak, m/s²) or ``scale`` (a factor).
+    ``pga`` (target peak, m/s²) or ``scale`` (a factor). ``delay`` (s, default 0) is applied when
+    the motion becomes a table: the record starts at that model time (e.g. after a gravity stage),
+    and the table holds its first value (zero) before.
     """
     from . import motion as gm
 
@@ -77,7 +79,12 @@ def motion_from_spec(spec: Mapping[str, Any], field: str, base: Path):
     return m
 
 
-def _table(time: np.ndarray, value: np.ndarray) -> dict:
+def _table(time: np.ndarray, value: np.ndarray, delay: float = 0.0) -> dict:
+    if not (np.isfinite(delay) and delay >= 0):
+        raise InputError(f"motion.delay = {delay}: must be >= 0 (s)")
+    # Start from rest: a zero sample just before the record, so the table holds 0 until the delay.
+    time = np.concatenate([[time[0] + delay - 1e-9], time + delay]) if delay > 0 else time
+    value = np.concatenate([[0.0], value]) if delay > 0 else value
     return {"time": time.tolist(), "value": value.tolist()}
 
 
@@ -87,20 +94,22 @@ def resolve_motions(case: Mapping[str, Any], base: Path) -> dict:
     for k, bc in enumerate(out.get("bc", [])):
         if "motion" in bc:
             field = f"bc[{k}].motion"
-            m = motion_from_spec(bc.pop("motion"), field, base)
-            kind = bc.get("kind")
+            spec = bc.pop("motion")
+            m = motion_from_spec(spec, field, base)
+            kind, delay = bc.get("kind"), float(spec.get("delay", 0.0))
             if kind == "acceleration":
-                bc["table"] = _table(m.time, m.acceleration)
+                bc["table"] = _table(m.time, m.acceleration, delay)
             elif kind == "velocity":
-                bc["table"] = _table(m.time, m.velocity())
+                bc["table"] = _table(m.time, m.velocity(), delay)
             else:
                 raise InputError(f"bc[{k}].kind = {kind}: a motion drives an acceleration or velocity condition")
     for k, a in enumerate(out.get("absorbing", [])):
         for axis in ("x", "z"):
             key = f"input_{axis}_motion"
             if key in a:
-                m = motion_from_spec(a.pop(key), f"absorbing[{k}].{key}", base)
-                a[f"input_{axis}"] = _table(m.time, m.velocity())
+                spec = a.pop(key)
+                m = motion_from_spec(spec, f"absorbing[{k}].{key}", base)
+                a[f"input_{axis}"] = _table(m.time, m.velocity(), float(spec.get("delay", 0.0)))
     return out
 
 

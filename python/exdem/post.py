@@ -40,16 +40,18 @@ SMOOTHED_POINTS = 400
 
 
 def read_sensor(path) -> dict[str, np.ndarray]:
-    """The columns of a sensor history as arrays; errors name the file and the line."""
+    """The columns of a sensor history as arrays (the motion columns first, then any law fields
+    such as strains and stresses); errors name the file and the line."""
     path = Path(path)
     lines = path.read_text().splitlines()
-    if not lines or tuple(c.strip() for c in lines[0].split(",")) != SENSOR_COLUMNS:
-        raise InputError(f"{path}:1: sensor history header must be {','.join(SENSOR_COLUMNS)}")
+    header = tuple(c.strip() for c in lines[0].split(",")) if lines else ()
+    if header[: len(SENSOR_COLUMNS)] != SENSOR_COLUMNS:
+        raise InputError(f"{path}:1: sensor history header must start with {','.join(SENSOR_COLUMNS)}")
     rows = []
     for k, line in enumerate(lines[1:], start=2):
         cols = line.split(",")
-        if len(cols) != len(SENSOR_COLUMNS):
-            raise InputError(f"{path}:{k}: {len(cols)} columns; expected {len(SENSOR_COLUMNS)}")
+        if len(cols) != len(header):
+            raise InputError(f"{path}:{k}: {len(cols)} columns; expected {len(header)}")
         try:
             rows.append([float(c) for c in cols])
         except ValueError:
@@ -57,7 +59,7 @@ def read_sensor(path) -> dict[str, np.ndarray]:
     if len(rows) < 4:
         raise InputError(f"{path}: {len(rows)} rows; spectra need at least 4")
     data = np.asarray(rows)
-    return {name: data[:, j] for j, name in enumerate(SENSOR_COLUMNS)}
+    return {name: data[:, j] for j, name in enumerate(header)}
 
 
 def sensor_motions(path, start: float = 0.0, fmax: float = 50.0) -> dict[str, Motion]:

@@ -190,3 +190,26 @@ def transfer_function(surface, base, dt: float, b: float = 40.0, centre=None) ->
     _, fb = fourier_amplitude(r, dt)
     fc = f[1:] if centre is None else np.atleast_1d(np.asarray(centre, dtype=float))
     return fc, konno_ohmachi(f, fs, b, fc) / konno_ohmachi(f, fb, b, fc)
+
+
+def layered_transfer(freqs, layers, alpha: float = 0.0, beta: float = 0.0) -> np.ndarray:
+    """|surface / base| of vertically propagating S waves in horizontal layers over the base, for
+    a motion given *within* the base (at the bottom of the last layer): the closed form of a 1-D
+    layered column with Rayleigh damping (−αρu̇ on absolute velocity, G(1 + β∂t)).
+
+    ``layers``: (thickness m, V_s m/s, ρ kg/m³) from the surface down. Each layer carries the
+    state (u, τ) from its top to its bottom by [[cos kh, −sin kh/(G*k)], [G*k sin kh, cos kh]] with
+    G* = G(1 + iωβ) and k² = ρ(ω² − iωα)/G*; at the free surface τ = 0.
+    """
+    freqs = np.asarray(freqs, dtype=float)
+    w = 2 * np.pi * freqs
+    u = np.ones_like(w, dtype=complex)
+    tau = np.zeros_like(w, dtype=complex)
+    for h, vs, rho in layers:
+        g = rho * vs * vs * (1 + 1j * w * beta)
+        k = np.sqrt(rho * (w * w - 1j * w * alpha) / g)
+        c, s = np.cos(k * h), np.sin(k * h)
+        gk = g * k
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u, tau = c * u - np.where(gk != 0, s / gk, h / g) * tau, gk * s * u + c * tau
+    return np.abs(1.0 / u)

@@ -908,8 +908,10 @@ impl CaseFile {
                 t.as_ref().map(|t| TimeFunction::Table { time: t.time.clone(), value: t.value.iter().map(|v| factor * v).collect() })
             };
             let elements = sim.model.groups.members[g].clone();
-            if let Some(&i) = elements.iter().find(|&&i| sim.model.elements.prescribed[i as usize] != 0) {
-                return Err(Error::input(format!("{at}.group"), &a.group, format!("element {i} also has prescribed motion; an absorbing edge must be free")));
+            // A dashpot acts only on free dofs; the edge must be free at least along its normal or along it.
+            let both = dof::X | dof::Z;
+            if let Some(&i) = elements.iter().find(|&&i| sim.model.elements.prescribed[i as usize] & both == both) {
+                return Err(Error::input(format!("{at}.group"), &a.group, format!("element {i} has both x and z prescribed; an absorbing edge needs a free dof")));
             }
             boundaries.push(AbsorbingBoundary::lysmer(&sim.model, &a.group, elements, axis, [table(&a.input_x), table(&a.input_z)])?);
         }
