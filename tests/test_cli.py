@@ -41,3 +41,11 @@ def test_verify_all_cases_pass(cli):
     failed = [row for row in rows if not row["passed"]]
     assert r.returncode == 0 and not failed, failed
     assert {"dem.collision_energy", "dem.restitution", "dem.incline", "dem.energy_drift", "dem.critical_dt"} <= {row["id"] for row in rows}
+
+
+def test_bench_json_reports_speeds(cli):
+    r = cli("bench", "--sizes", "20", "--steps", "20", "--threads", "1", "--json")
+    assert r.returncode == 0, r.stderr
+    row = json.loads(r.stdout.splitlines()[0])
+    assert row["elements"] == 400 and row["contacts"] > 1000 and row["threads"] == 1
+    assert row["particle_steps_per_s"] > 0 and row["interaction_steps_per_s"] > row["particle_steps_per_s"]

@@ -90,6 +90,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--b", type=float, default=40.0, help="Konno–Ohmachi bandwidth coefficient (default 40)")
     p.add_argument("--no-figures", action="store_true", help="write CSV only")
     p.set_defaults(func=_cmd_post)
+    # `exdem bench ...` hands its own options to exdem.bench (listed here for the help text).
+    sub.add_parser("bench", help="speed on the shared peer benchmark problem: exdem bench --help")
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["bench"]:
+        from .bench import main as bench
+
+        return bench(argv[1:])
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -1,12 +1,14 @@
-"""Whole-run speed of exdem on the shared peer benchmark problem (../shared/peers/README.md):
+"""``exdem bench``: whole-run speed of exdem on the shared peer benchmark problem (../shared/peers/README.md):
 equal discs R = 0.01 m on a hexagonal lattice (spacing 2R(1 − 1e-3), so every neighbour pair is
 a pre-overlapped contact), k_n = 1e6 N/m, k_s = 0.25 k_n, perimeter fixed, gravity, dt = 1e-5 s.
 This is the problem LIGGGHTS and LAMMPS (granular) run with linear contacts and tangential
 history; only the stepping loop is timed.
 
-    .venv/bin/python benchmarks/peer_problem.py [--sizes 100 316] [--threads 1 2] [--steps 1000 200] [--json]
+    exdem bench [--sizes 100 316] [--threads 1 2] [--steps 1000 200] [--json]
 
-Each (size, threads) runs in a fresh process so that RAYON_NUM_THREADS takes effect.
+Each (size, threads) runs in a fresh process so that RAYON_NUM_THREADS takes effect. With
+``--json``, one object per line: problem, elements, contacts, steps, threads, wall_s,
+particle_steps_per_s, interaction_steps_per_s, load1, machine.
 """
 
 import argparse
@@ -63,21 +65,21 @@ def measure(n: int, steps: int) -> dict:
     }
 
 
-def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="exdem bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sizes", type=int, nargs="+", default=[100, 316])
     p.add_argument("--steps", type=int, nargs="+", default=[1000, 200])
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--json", action="store_true")
     p.add_argument("--one", nargs=2, type=int, help=argparse.SUPPRESS)
-    a = p.parse_args()
+    a = p.parse_args(argv)
     if a.one:
         print(json.dumps(measure(*a.one)))
         return 0
     for n, steps in zip(a.sizes, a.steps):
         for t in a.threads:
             env = dict(os.environ, RAYON_NUM_THREADS=str(t))
-            out = subprocess.run([sys.executable, __file__, "--one", str(n), str(steps)], env=env, capture_output=True, text=True, check=True)
+            out = subprocess.run([sys.executable, "-m", "exdem.bench", "--one", str(n), str(steps)], env=env, capture_output=True, text=True, check=True)
             row = json.loads(out.stdout)
             if a.json:
                 print(json.dumps(row), flush=True)
