@@ -240,11 +240,26 @@ pub struct ElementSpringsSpec {
     pub shear_ratio: f64,
     /// Verlet skin (m); default half the smallest radius.
     pub skin: Option<f64>,
+    /// Whether pairs joined by an intact link also feel contact: `include` (in parallel, the
+    /// pore-spring model) or `skip` (the link's continuum law carries them until it breaks).
+    #[serde(default = "include_linked")]
+    pub linked_pairs: LinkedPairs,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkedPairs {
+    Include,
+    Skip,
+}
+
+fn include_linked() -> LinkedPairs {
+    LinkedPairs::Include
 }
 
 impl Default for ElementSpringsSpec {
     fn default() -> Self {
-        ElementSpringsSpec { enabled: true, kn: None, shear_ratio: shear_ratio(), skin: None }
+        ElementSpringsSpec { enabled: true, kn: None, shear_ratio: shear_ratio(), skin: None, linked_pairs: LinkedPairs::Include }
     }
 }
 
@@ -831,7 +846,8 @@ impl CaseFile {
                     return Err(Error::input("laws.element_springs.shear_ratio", es.shear_ratio, "must be >= 0"));
                 }
                 let skin = positive("laws.element_springs.skin".into(), es.skin.unwrap_or(0.5 * rmin))?;
-                laws.push(Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: es.kn, shear_ratio: es.shear_ratio, skin })));
+                let law = ElementSprings::new(&model, ElementSpringParams { normal_stiffness: es.kn, shear_ratio: es.shear_ratio, skin });
+                laws.push(Box::new(if es.linked_pairs == LinkedPairs::Skip { law.skipping_linked_pairs() } else { law }));
             }
         }
         if let Some(ew) = self.laws.elastic_wave.as_ref().filter(|ew| ew.enabled) {

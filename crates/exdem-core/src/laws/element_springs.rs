@@ -53,6 +53,10 @@ pub struct ElementSprings {
     wall_shear: Vec<f64>,
     /// Dashpot coefficient of each disc pair.
     dashpot: Vec<f64>,
+    /// Leave out pairs joined by an intact link (a continuum law carries them until the link breaks).
+    skip_linked: bool,
+    /// Per disc pair: joined by an intact link (only kept when `skip_linked`).
+    linked: Vec<bool>,
     results: Vec<PairResult>,
     /// CSR: contacts of element e are `incidence[incidence_offset[e]..incidence_offset[e+1]]` as
     /// (pair index, whether e is the pair's first element).
@@ -91,12 +95,37 @@ impl ElementSprings {
             shear: Vec::new(),
             wall_shear: Vec::new(),
             dashpot: Vec::new(),
+            skip_linked: false,
+            linked: Vec::new(),
             results: Vec::new(),
             incidence_offset: Vec::new(),
             incidence: Vec::new(),
             elastic: 0.0,
             wall_work: 0.0,
         }
+    }
+
+    /// Contact only between elements not joined by an intact link: with a continuum law (the
+    /// elastic-wave law) the link carries the pair, and the element springs take over when it breaks.
+    pub fn skipping_linked_pairs(mut self) -> ElementSprings {
+        self.skip_linked = true;
+        self
+    }
+
+    fn mark_linked(&mut self, model: &Model) {
+        let links = &model.links;
+        self.linked = if !self.skip_linked || links.is_empty() {
+            vec![false; self.list.pairs.len()]
+        } else {
+            self.list
+                .pairs
+                .iter()
+                .map(|&[i, j]| {
+                    let (from, to) = (links.offset[i as usize] as usize, links.offset[i as usize + 1] as usize);
+                    (from..to).any(|s| links.neighbour[s] == j && links.state[links.link[s] as usize] != crate::model::LinkState::Broken)
+                })
+                .collect()
+        };
     }
 
     pub fn constants(&self, ma: usize, mb: usize) -> PairConstants {
@@ -169,6 +198,7 @@ impl ElementSprings {
             })
             .collect();
         self.rebuild_incidence(e.len());
+        self.mark_linked(model);
     }
 
     /// y += K v over the tracked pairs; `touching_only` leaves out pairs that do not overlap now.
@@ -192,11 +222,11 @@ impl ElementSprings {
                 y.rotation[j] -= ks * st * rj;
             }
         };
-        for &[i, j] in &self.list.pairs {
+        for (&[i, j], &linked) in self.list.pairs.iter().zip(&self.linked) {
             let (i, j) = (i as usize, j as usize);
             let d = sub(e.position[j], e.position[i]);
             let dist = norm(d);
-            if dist > 0.0 && (!touching_only || dist < e.radius[i] + e.radius[j]) {
+            if !linked && dist > 0.0 && (!touching_only || dist < e.radius[i] + e.radius[j]) {
                 pair(i, Some(j), scale(d, 1.0 / dist), &self.constants(e.material[i] as usize, e.material[j] as usize));
             }
         }
@@ -259,7 +289,7 @@ impl Interaction for ElementSprings {
         self.refresh_list(model);
         let e = &model.elements;
         let (table, nm, depth) = (&self.table, self.n_materials, model.depth);
-        let (pairs, dashpot) = (&self.list.pairs, &self.dashpot);
+        let (pairs, dashpot, linked) = (&self.list.pairs, &self.dashpot, &self.linked);
         let sums: Vec<f64> = self
             .results
             .par_chunks_mut(CHUNK)
@@ -269,6 +299,11 @@ impl Interaction for ElementSprings {
                 let mut sum = 0.0;
                 for (k, (res, ft)) in results.iter_mut().zip(shear.iter_mut()).enumerate() {
                     let [i, j] = pairs[chunk * CHUNK + k].map(|v| v as usize);
+                    if linked[chunk * CHUNK + k] {
+                        *ft = 0.0;
+                        *res = PairResult::default();
+                        continue;
+                    }
                     let d = sub(e.position[j], e.position[i]);
                     let dist = norm(d);
                     let (ri, rj) = (e.radius[i], e.radius[j]);
@@ -365,6 +400,10 @@ impl Interaction for ElementSprings {
     fn walls_changed(&mut self) {
         self.list.invalidate();
     }
+
+    fn links_changed(&mut self, model: &Model) {
+        self.mark_linked(model);
+    }
 }
 
 #[cfg(test)]
@@ -456,5 +495,20 @@ mod tests {
         let one = run(1);
         assert_eq!(one, run(2));
         assert_eq!(one, run(3));
+    }
+
+    #[test]
+    fn linked_pairs_are_left_to_the_continuum_until_the_link_breaks() {
+        let mut m = two_discs(-0.01);
+        m.links = crate::model::Links::build(&m.elements, 0.05);
+        let mut l = law(&m).skipping_linked_pairs();
+        let mut f = Dofs::zeros(2);
+        l.add_forces(&m, 1e-3, &mut f);
+        assert_eq!(f.translation[0], [0.0, 0.0]);
+        m.links.break_link(0, crate::model::FailureMode::Tension, 0.0);
+        l.links_changed(&m);
+        let mut f = Dofs::zeros(2);
+        l.add_forces(&m, 1e-3, &mut f);
+        assert!((f.translation[0][0] + 10.0).abs() < 1e-12);
     }
 }
