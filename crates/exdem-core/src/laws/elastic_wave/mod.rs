@@ -258,7 +258,7 @@ impl ElasticWave {
                         let g = stars.g[s];
                         match form {
                             ForceForm::Conservative => {
-                                let gj = stars.g[stars.reverse[s] as usize];
+                                let gj = stars.g_reverse[s];
                                 let (pi, pj) = (mat_vec(&ki.piola, g), mat_vec(&kj.piola, gj));
                                 fi = add(fi, sub(scale(pi, wi), scale(pj, self.weight[j])));
                             }

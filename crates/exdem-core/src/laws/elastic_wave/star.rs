@@ -20,6 +20,8 @@ pub struct Stars {
     pub d: Vec<Vec2>,
     /// Gradient weight g_ij: K_i⁻¹ d_ij (corrected) or c_i d_ij / ρ_ij² (paper).
     pub g: Vec<Vec2>,
+    /// g_ji of the same link seen from the neighbour (a copy, so that stage 2 reads in order).
+    pub g_reverse: Vec<Vec2>,
     /// Hourglass stiffness of each element's links (N/m per model depth), one value per star so
     /// that the penalty force is the exact energy gradient (see `fill_weights`).
     pub k_hourglass: Vec<f64>,
@@ -90,6 +92,7 @@ impl Stars {
             stars.reverse[a as usize] = b;
             stars.reverse[b as usize] = a;
         }
+        stars.g_reverse = stars.reverse.iter().map(|&r| stars.g[r as usize]).collect();
         stars
     }
 
