@@ -90,6 +90,125 @@ def _(r, ax):
     ax.legend()
 
 
+WAVE_VARIANTS = ["small strain", "corotational"]
+
+
+@plot("wave.patch")
+def _(r, ax):
+    s = r["series"]
+    names = []
+    for k in range(len(s["variant"])):
+        v = int(s["variant"][k])
+        names.append(f"{WAVE_VARIANTS[v // 4]}\n{'paper' if v % 4 >= 2 else 'corrected'} grad\n{'paper' if v % 2 else 'cons.'} force")
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, np.maximum(s["stress_error"], 1e-17), 0.4, label="stress error (relative)")
+    ax.bar(x + 0.2, np.maximum(s["interior_force"], 1e-17), 0.4, label="interior force / |σ| r l")
+    ax.axhline(1e-10, color="r", ls=":", label="1e-10")
+    ax.set_yscale("log")
+    ax.set_xticks(x, names, fontsize=6)
+    ax.set_title(f"Patch test, random packing: stress error {r['error']:.1e} (corrected gradient)")
+    ax.legend(fontsize=7)
+
+
+@plot("wave.two_disc")
+def _(r, ax):
+    s = r["series"]
+    x = np.arange(len(s["dp"]))
+    ax.plot(x, np.abs(s["dp"]), "o", label="|Δp| exdem (eq. 9 set-up)")
+    ax.plot(x, np.abs(s["dq"]), "s", label="|Δq| exdem (eq. 9 set-up)")
+    ax.plot(x, np.abs(s["dp_normalised"]), "x", label="Δp normalised sum (= 0)")
+    labels = [f"r2/r1={a:g}\nθ={t:g}°" for a, t in zip(s["r2_over_r1"], s["theta"])]
+    ax.set_xticks(x, labels, fontsize=6)
+    ax.set_ylabel("force increment (N per m depth), Δu = 1 mm")
+    ax.set_title(f"Two discs, paper eq. 9: largest error {r['error']:.1e}")
+    ax.legend(fontsize=7)
+
+
+@plot("wave.momentum")
+def _(r, ax):
+    s = r["series"]
+    ax.semilogy(s["time"] * 1e3, np.maximum(s["linear"], 1e-18), label="linear momentum")
+    ax.semilogy(s["time"] * 1e3, np.maximum(s["angular"], 1e-18), label="angular momentum")
+    ax.axhline(1e-12, color="r", ls=":", label="1e-12")
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("relative change")
+    ax.set_title(f"Conservative form, free random block: {r['error']:.1e}")
+    ax.legend()
+
+
+@plot("wave.energy")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["drift"] * 100)
+    ax.axhline(0.1, color="r", ls=":")
+    ax.axhline(-0.1, color="r", ls=":", label="±0.1 %")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("energy change (%)")
+    ax.set_title(f"Conservative form, 1e5 undamped steps: max |ΔE|/E = {r['error']:.1e}")
+    ax.legend()
+
+
+@plot("wave.rigid_rotation")
+def _(r, ax):
+    s = r["series"]
+    ax.semilogy(s["angle"], np.maximum(s["corotational"], 1e-17), "o-", label="corotational")
+    ax.semilogy(s["angle"], np.maximum(s["small_strain"], 1e-17), "s-", label="small-strain kinematics")
+    ax.axhline(1e-9, color="r", ls=":", label="1e-9")
+    ax.set_xlabel("rigid rotation (°)")
+    ax.set_ylabel("max force / working force")
+    ax.set_title(f"Rigid rotation of a random block: {r['error']:.1e}")
+    ax.legend()
+
+
+@plot("wave.free_surface")
+def _(r, ax):
+    s = r["series"]
+    ax.semilogy(s["step"], s["stress"])
+    ax.set_xlabel("step")
+    ax.set_ylabel("max |σ| / initial")
+    c = s["carried"]
+    ax.set_title(f"Free block released from uniform strain; half-block resultant cons. {c[0]:.3f}, paper {c[1]:.3f}", fontsize=8)
+
+
+@plot("wave.hourglass")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(np.linspace(0, 1e6, len(s["with"])), s["with"], label="α = 0.1, 1e6 steps")
+    ax.plot(np.linspace(0, 1e5, len(s["without"])), s["without"], label="α = 0, 1e5 steps")
+    ax.set_xlabel("step")
+    ax.set_ylabel("largest displacement per window (m)")
+    w = s["omega_ratio"]
+    ax.set_title(f"Noisy block: growth {r['measured']:.2f}; checkerboard ω/ω_max {w[0]:.0e} → {w[1]:.2f}", fontsize=9)
+    ax.legend()
+
+
+@plot("wave.speeds")
+def _(r, ax):
+    s = r["series"]
+    nus = [0.0, 0.25, 0.33, 0.45]
+    ratio = np.asarray(s["speed_ratio"])
+    for p, packing in enumerate(["hexagonal", "random"]):
+        for c, wave in enumerate(["P", "S"]):
+            ax.plot(nus, ratio[p * 8 + c :: 2][:4], "o-" if p == 0 else "s--", label=f"{wave}, {packing}")
+    ax.axhspan(0.99, 1.01, color="g", alpha=0.15, label="±1 %")
+    ax.set_xlabel("Poisson's ratio ν")
+    ax.set_ylabel("measured / theoretical speed")
+    ax.set_title(f"Wave speeds: worst error {r['error']:.1%}")
+    ax.legend(fontsize=7)
+
+
+@plot("wave.convergence")
+def _(r, ax):
+    s = r["series"]
+    ax.loglog(s["size"], s["error"], "o-", label="exdem")
+    h = np.asarray(s["size"])
+    ax.loglog(h, s["error"][-1] * (h / h[-1]) ** 2, "k:", label="slope 2")
+    ax.set_xlabel("element size d (m)")
+    ax.set_ylabel("relative frequency error")
+    ax.set_title(f"Standing wave, λ = 0.8 m: observed order {r['measured']:.2f}")
+    ax.legend()
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:
