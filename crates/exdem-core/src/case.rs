@@ -210,6 +210,9 @@ pub struct ElasticWaveSpec {
     pub hourglass: f64,
     #[serde(default = "yes")]
     pub corotational: bool,
+    /// Break links by the stress across them (tension, Mohr–Coulomb) with the materials' strengths.
+    #[serde(default)]
+    pub failure: bool,
 }
 
 fn corrected() -> Gradient {
@@ -770,7 +773,7 @@ impl CaseFile {
             if model.links.is_empty() {
                 return Err(Error::input("laws.elastic_wave", "no links", "the elastic-wave law acts on links: add a [links] table (gap_tolerance) that links the elements"));
             }
-            let params = ElasticWaveParams { gradient: ew.gradient, force: ew.force, modulus: ew.modulus, hourglass: ew.hourglass, corotational: ew.corotational, normalise: true };
+            let params = ElasticWaveParams { gradient: ew.gradient, force: ew.force, modulus: ew.modulus, hourglass: ew.hourglass, corotational: ew.corotational, normalise: true, failure: ew.failure };
             laws.push(Box::new(ElasticWave::new(&model, params)));
         }
         if laws.is_empty() {

@@ -216,6 +216,7 @@ fn two_disc() -> Result<CaseResult> {
                 hourglass: 0.0,
                 corotational: false,
                 normalise: false,
+                failure: false,
             };
             let mut literal = ElasticWave::new(&model, params.clone());
             literal.hold_strain(&[0]);
@@ -379,7 +380,11 @@ fn energy() -> Result<CaseResult> {
 
 fn rigid_rotation() -> Result<CaseResult> {
     let (w, h, r) = (0.6, 0.4, 0.03);
-    let model = block(material(0.3), Packing::Random, w, h, r, 5)?;
+    // Strengths a millionth of the working stress (E × 1e-4): any spurious stress would break links.
+    let mut mat = material(0.3);
+    mat.tensile_strength = 1e-6 * mat.youngs_modulus * 1e-4;
+    mat.cohesion = mat.tensile_strength;
+    let model = block(mat, Packing::Random, w, h, r, 5)?;
     let mut working = model.clone();
     // Working force: a 1e-4 uniaxial strain of the same block.
     deform(&mut working, [1.0 + 1e-4, 0.0, 0.0, 1.0]);
@@ -388,38 +393,33 @@ fn rigid_rotation() -> Result<CaseResult> {
     let (mut angles, mut ratio) = (vec![], vec![]);
     let mut worst: f64 = 0.0;
     let mut rotated = model.clone();
-    let mut l = law(&rotated, Gradient::Corrected, ForceForm::Conservative, 0.1, true);
+    let mut l = ElasticWave::new(&rotated, ElasticWaveParams { failure: true, ..Default::default() });
     let mut small = law(&rotated, Gradient::Corrected, ForceForm::Conservative, 0.1, false);
     let mut small_ratio = vec![];
+    let mut broken = Vec::new();
     for k in 0..=18 {
         let phi = (5.0 * k as f64).to_radians();
         let (s, c) = phi.sin_cos();
         deform(&mut rotated, [c, -s, s, c]);
         let f = forces(&mut l, &rotated).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max) / f_work;
+        l.failed_links(&rotated, &mut broken);
         let fs = forces(&mut small, &rotated).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max) / f_work;
         worst = worst.max(f);
         angles.push(5.0 * k as f64);
         ratio.push(f);
         small_ratio.push(fs);
     }
-    // Links that a tension criterion on the link strain would break: any stretched link.
-    let stretched = rotated
-        .links
-        .pairs
-        .iter()
-        .zip(&rotated.links.length)
-        .filter(|(p, &len)| norm(sub(rotated.elements.position[p[1] as usize], rotated.elements.position[p[0] as usize])) - len > 1e-9 * len)
-        .count();
     Ok(result(
         "wave.rigid_rotation",
         &format!(
-            "largest element force of a random block rotated rigidly by 0…90°, relative to the largest force under a 1e-4 strain (small-strain kinematics at 90°: {:.2e}; links stretched at 90°: {stretched})",
-            small_ratio.last().unwrap()
+            "largest element force of a random block rotated rigidly by 0…90°, relative to the largest force under a 1e-4 strain (small-strain kinematics at 90°: {:.2e}); links failed with strengths of 1e-6 of the working stress: {}",
+            small_ratio.last().unwrap(),
+            broken.len()
         ),
-        "objectivity: a rigid rotation produces no force",
+        "objectivity: a rigid rotation produces no force and breaks nothing",
         0.0,
         worst,
-        worst,
+        if broken.is_empty() { worst } else { f64::INFINITY },
         1e-9,
         vec![("angle".into(), angles), ("corotational".into(), ratio), ("small_strain".into(), small_ratio)],
     ))

@@ -22,9 +22,9 @@ mod star;
 
 use rayon::prelude::*;
 
-use super::{Dofs, Interaction, LawEnergy, LineSet};
-use crate::geom::{add, perp, scale, sub, Vec2};
-use crate::model::Model;
+use super::{Dofs, Interaction, LawEnergy, LineSet, LinkFailure};
+use crate::geom::{add, norm, perp, scale, sub, Vec2};
+use crate::model::{FailureMode, Model};
 pub use star::Stars;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -66,6 +66,10 @@ pub struct ElasticWaveParams {
     pub corotational: bool,
     /// c_i = 2/m_i in the paper gradient; false: c_i = 1, the literal sum of eq. 6.
     pub normalise: bool,
+    /// Break links by the stress across them (brittle): tension when n·σ̄n exceeds the tensile
+    /// strength, shear when |t·σ̄n| exceeds c + max(−n·σ̄n, 0) tan φ (Mohr–Coulomb), with σ̄ the
+    /// mean stress of the two elements and the weaker material's strengths.
+    pub failure: bool,
 }
 
 impl Default for ElasticWaveParams {
@@ -77,6 +81,7 @@ impl Default for ElasticWaveParams {
             hourglass: DEFAULT_HOURGLASS,
             corotational: true,
             normalise: true,
+            failure: false,
         }
     }
 }
@@ -123,6 +128,8 @@ pub struct ElasticWave {
     mu: Vec<f64>,
     /// The modulus of the paper form per element.
     paper_modulus: Vec<f64>,
+    /// Tensile strength, cohesion (Pa) and tan φ per element.
+    strength: Vec<[f64; 3]>,
     /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
     held: Vec<bool>,
     kinematics: Vec<Kinematics>,
@@ -155,7 +162,9 @@ impl ElasticWave {
             })
             .collect();
         let stars = Stars::build(model, &params, &mu);
+        let strength = (0..n).map(|i| [mat(i).tensile_strength, mat(i).cohesion, mat(i).friction_coefficient()]).collect();
         ElasticWave {
+            strength,
             weight: (0..n).map(|i| e.area[i] * model.depth).collect(),
             stars,
             params,
@@ -334,6 +343,40 @@ impl Interaction for ElasticWave {
     }
 
     fn lines(&self, _out: &mut LineSet) {}
+
+    fn failed_links(&mut self, model: &Model, out: &mut Vec<LinkFailure>) {
+        if !self.params.failure {
+            return;
+        }
+        let (e, stars) = (&model.elements, &self.stars);
+        for i in 0..e.len() {
+            for s in stars.slots(i) {
+                let j = stars.neighbour[s] as usize;
+                if j < i {
+                    continue;
+                }
+                let d = sub(e.position[j], e.position[i]);
+                let n = scale(d, 1.0 / norm(d));
+                let (a, b) = (self.state[i].stress, self.state[j].stress);
+                let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
+                let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
+                let normal = traction[0] * n[0] + traction[1] * n[1];
+                let shear = (traction[1] * n[0] - traction[0] * n[1]).abs();
+                let (si, sj) = (self.strength[i], self.strength[j]);
+                let (tensile, cohesion, friction) = (si[0].min(sj[0]), si[1].min(sj[1]), si[2].min(sj[2]));
+                let mode = if normal > tensile {
+                    Some(FailureMode::Tension)
+                } else if shear > cohesion + (-normal).max(0.0) * friction {
+                    Some(FailureMode::Shear)
+                } else {
+                    None
+                };
+                if let Some(mode) = mode {
+                    out.push(LinkFailure { link: stars.link[s] as usize, mode });
+                }
+            }
+        }
+    }
 
     fn links_changed(&mut self, model: &Model) {
         self.stars = Stars::build(model, &self.params, &self.mu);

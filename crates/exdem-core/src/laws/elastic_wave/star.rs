@@ -16,6 +16,8 @@ pub struct Stars {
     pub neighbour: Vec<u32>,
     /// Slot of the same link in the neighbour's star.
     pub reverse: Vec<u32>,
+    /// Index of the slot's link in `model.links`.
+    pub link: Vec<u32>,
     /// Reference link vector d_ij = X_j − X_i.
     pub d: Vec<Vec2>,
     /// Gradient weight g_ij: K_i⁻¹ d_ij (corrected) or c_i d_ij / ρ_ij² (paper).
@@ -81,6 +83,7 @@ impl Stars {
                     let l = links.link[s] as usize;
                     link_slot[l][(links.pairs[l][0] as usize != i) as usize] = stars.neighbour.len() as u32;
                     stars.neighbour.push(j as u32);
+                    stars.link.push(l as u32);
                     stars.d.push(sub(e.reference[j], e.reference[i]));
                 }
                 stars.k_hourglass[i] = stars.fill_weights(first, params, e.area[i], mu[i] * model.depth);

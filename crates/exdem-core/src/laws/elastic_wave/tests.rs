@@ -107,3 +107,53 @@ fn parallel_forces_are_bit_identical_to_serial() {
     };
     assert_eq!(run(1), run(2));
 }
+
+/// A hexagonal block stretched by ε along x: σ_xx = (λ+2μ) ε on every link direction's normal
+/// stress n·σn = (λ+2μ) ε cos²θ + λ ε sin²θ.
+fn stretched_failures(tensile: f64, eps: f64) -> (Model, Vec<LinkFailure>) {
+    let mut mat = material(0.25);
+    mat.tensile_strength = tensile;
+    mat.cohesion = 1e12;
+    let mut model = block(mat, Packing::Hexagonal, 0.3, 0.3, 0.03, 0).unwrap();
+    for i in 0..model.elements.len() {
+        model.elements.position[i][0] = model.elements.reference[i][0] * (1.0 + eps);
+    }
+    let mut law = ElasticWave::new(&model, ElasticWaveParams { failure: true, corotational: false, ..Default::default() });
+    let mut f = Dofs::zeros(model.elements.len());
+    law.add_forces(&model, 0.0, &mut f);
+    let mut out = Vec::new();
+    law.failed_links(&model, &mut out);
+    (model, out)
+}
+
+#[test]
+fn links_break_in_tension_where_the_normal_stress_exceeds_the_strength() {
+    let m = material(0.25);
+    let (lam, mu) = (m.lame_lambda(crate::material::Plane::Strain), m.shear_modulus());
+    let eps = 1e-4;
+    let along = (lam + 2.0 * mu) * eps;
+    // Horizontal links carry (λ+2μ)ε, the ±60° links (λ+2μ)ε/4 + 3λε/4.
+    let diagonal = 0.25 * along + 0.75 * lam * eps;
+    let (model, out) = stretched_failures(0.5 * (along + diagonal), eps);
+    assert!(!out.is_empty() && out.iter().all(|f| f.mode == FailureMode::Tension));
+    for f in &out {
+        let [i, j] = model.links.pairs[f.link];
+        let d = sub(model.elements.reference[j as usize], model.elements.reference[i as usize]);
+        assert!(d[1].abs() < 1e-9, "only horizontal links break, got {d:?}");
+    }
+    let (_, none) = stretched_failures(1.01 * along, eps);
+    assert!(none.is_empty());
+}
+
+#[test]
+fn a_broken_star_rebuilds_and_isolated_elements_become_dem() {
+    let (mut model, out) = stretched_failures(0.0, 1e-4);
+    for f in &out {
+        model.links.break_link(f.link, f.mode, 0.0);
+    }
+    let mut law = ElasticWave::new(&model, ElasticWaveParams { failure: true, ..Default::default() });
+    law.links_changed(&model);
+    // With every link broken no element keeps a star.
+    assert_eq!(model.links.broken_count(), model.links.len());
+    assert!(law.stars().continuum.iter().all(|c| !c));
+}
