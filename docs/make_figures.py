@@ -66,16 +66,20 @@ def _(r, ax):
     ax.legend()
 
 
-@plot("dem.energy_drift")
-def _(r, ax):
+def energy_drift(r, ax, title):
     s = r["series"]
     ax.plot(s["time"], s["drift"] * 100)
     ax.axhline(0.1, color="r", ls=":")
     ax.axhline(-0.1, color="r", ls=":", label="±0.1 %")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("energy change (%)")
-    ax.set_title(f"80 bouncing discs, 1e5 undamped steps: max |ΔE|/E = {r['error']:.1e}")
+    ax.set_title(f"{title}: max |ΔE|/E = {r['error']:.1e}")
     ax.legend()
+
+
+@plot("dem.energy_drift")
+def _(r, ax):
+    energy_drift(r, ax, "80 bouncing discs, 1e5 undamped steps")
 
 
 @plot("dem.critical_dt")
@@ -138,14 +142,7 @@ def _(r, ax):
 
 @plot("wave.energy")
 def _(r, ax):
-    s = r["series"]
-    ax.plot(s["time"], s["drift"] * 100)
-    ax.axhline(0.1, color="r", ls=":")
-    ax.axhline(-0.1, color="r", ls=":", label="±0.1 %")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("energy change (%)")
-    ax.set_title(f"Conservative form, 1e5 undamped steps: max |ΔE|/E = {r['error']:.1e}")
-    ax.legend()
+    energy_drift(r, ax, "Conservative form, 1e5 undamped steps")
 
 
 @plot("wave.rigid_rotation")

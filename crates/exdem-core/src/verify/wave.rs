@@ -37,6 +37,17 @@ pub(crate) fn material(nu: f64) -> Material {
     }
 }
 
+/// Reproducible uniform numbers in [−½, ½).
+pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Packing {
     Hexagonal,
@@ -258,13 +269,7 @@ fn free_block(force: ForceForm, steps: usize, safety: f64, smooth: bool) -> Resu
     let model = block(material(0.3), Packing::Random, w, h, r, 11)?;
     let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Corrected, force, 0.1, true))];
     let mut sim = Simulation::new(model, laws, vec![], [0.0, 0.0], 1.0)?;
-    let mut seed = 0x2545_F491_4F6C_DD1Du64;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = xorshift(0x2545_F491_4F6C_DD1D);
     let e = &mut sim.model.elements;
     for i in 0..e.len() {
         if smooth {

@@ -2,7 +2,7 @@
 
 use std::f64::consts::PI;
 
-use super::wave::{block, material, Packing};
+use super::wave::{block, material, xorshift, Packing};
 use super::{relative, result, Case, CaseResult};
 use crate::boundary::{BoundaryCondition, Prescription};
 use crate::error::Result;
@@ -17,16 +17,6 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.speeds", run: speeds },
         Case { id: "wave.convergence", run: convergence },
     ]
-}
-
-fn xorshift(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    }
 }
 
 fn simulation(model: Model, params: ElasticWaveParams, conditions: Vec<BoundaryCondition>, safety: f64) -> Result<Simulation> {

@@ -1,15 +1,9 @@
 use super::*;
 use crate::model::{FailureMode, Links};
-use crate::verify::wave::{block, material, Packing};
+use crate::verify::wave::{block, material, xorshift, Packing};
 
 fn random_field(n: usize, seed: u64, amplitude: f64) -> Vec<Vec2> {
-    let mut s = seed;
-    let mut rnd = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = xorshift(seed);
     (0..n).map(|_| [amplitude * rnd(), amplitude * rnd()]).collect()
 }
 
