@@ -206,6 +206,22 @@ def _(r, ax):
     ax.legend()
 
 
+
+@plot("wave.interface")
+def _(r, ax):
+    s = r["series"]
+    order = np.argsort(s["x"])
+    ax.plot(np.asarray(s["x"])[order], np.asarray(s["u"])[order], ".-", ms=2, label="u / incident amplitude (bottom row)")
+    rr, tt, r_ref, t_ref = s["coefficients"]
+    ax.axhline(r_ref, color="k", ls=":", label=f"R = {r_ref:.3f} (impedance)")
+    ax.axhline(t_ref, color="k", ls="--", label=f"T = {t_ref:.3f} (impedance)")
+    ax.axvline(2.0, color="gray", lw=0.8)
+    ax.set_xlabel("x (m); interface at 2 m")
+    ax.set_ylabel("displacement / incident amplitude")
+    ax.set_title(f"Two layers, Z₂/Z₁ = 2: R = {rr:.4f}, T = {tt:.4f} (error {r['error']:.1%})")
+    ax.legend(fontsize=7)
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:

@@ -16,6 +16,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.hourglass", run: hourglass },
         Case { id: "wave.speeds", run: speeds },
         Case { id: "wave.convergence", run: convergence },
+        Case { id: "wave.interface", run: interface },
     ]
 }
 
@@ -245,6 +246,76 @@ fn convergence() -> Result<CaseResult> {
     ))
 }
 
+/// A P pulse crossing the interface of a two-layer hexagonal strip (the right layer four times
+/// stiffer, same density: Z₂ = 2 Z₁), plane-wave kinematics. Returns (reflected, transmitted)
+/// peak displacements over the incident one.
+fn interface() -> Result<CaseResult> {
+    let (w, h, r) = (4.0, 0.12, 0.01);
+    let soft = material(0.25);
+    let mut stiff = material(0.25);
+    stiff.name = "stiff".into();
+    stiff.youngs_modulus *= 4.0;
+    let mut model = block(soft.clone(), Packing::Hexagonal, w, h, r, 0)?;
+    model.materials.push(stiff.clone());
+    let e = &mut model.elements;
+    for i in 0..e.len() {
+        if e.reference[i][0] > 0.5 * w {
+            e.material[i] = 1;
+            e.mass[i] = stiff.density * e.area[i] * model.depth;
+            e.inertia[i] = 0.5 * e.mass[i] * e.radius[i] * e.radius[i];
+        }
+    }
+    let all: Vec<u32> = (0..e.len() as u32).collect();
+    let mut sim = simulation(model, ElasticWaveParams::default(), vec![hold("plane", all, dof::Z)], 0.5)?;
+    let plane = sim.model.plane;
+    let (c1, c2) = (soft.p_wave_speed(plane), stiff.p_wave_speed(plane));
+    let (z1, z2) = (soft.density * c1, stiff.density * c2);
+    // Right-going Gaussian pulse u = A g(x − x₀), v = −c₁ A g′(x − x₀).
+    let (amplitude, x0, width) = (1e-6, 0.25 * w, 0.1);
+    let e = &mut sim.model.elements;
+    for i in 0..e.len() {
+        let s = (e.reference[i][0] - x0) / width;
+        let g = (-0.5 * s * s).exp();
+        e.position[i][0] += amplitude * g;
+        e.velocity[i][0] = c1 * amplitude * g * s / width;
+    }
+    // Stop when the transmitted pulse has run 0.3 w past the interface.
+    let t_end = (0.5 * w - x0) / c1 + 0.3 * w / c2;
+    let steps = (t_end / sim.dt) as usize;
+    sim.run(steps as u64)?;
+    let e = &sim.model.elements;
+    let (mut reflected, mut transmitted) = (0.0f64, 0.0f64);
+    let (mut x, mut u) = (vec![], vec![]);
+    for i in 0..e.len() {
+        let (xi, ui) = (e.reference[i][0], e.displacement(i)[0]);
+        if xi < 0.5 * w - 3.0 * width {
+            reflected = if ui.abs() > reflected.abs() { ui } else { reflected };
+        } else if xi > 0.5 * w + 3.0 * width {
+            transmitted = if ui.abs() > transmitted.abs() { ui } else { transmitted };
+        }
+        if e.reference[i][1] < 2.0 * r {
+            x.push(xi);
+            u.push(ui / amplitude);
+        }
+    }
+    let (rr, tt) = (reflected / amplitude, transmitted / amplitude);
+    let (r_ref, t_ref) = ((z1 - z2) / (z1 + z2), 2.0 * z1 / (z1 + z2));
+    let err = ((rr - r_ref).abs() / r_ref.abs()).max((tt - t_ref).abs() / t_ref);
+    Ok(result(
+        "wave.interface",
+        &format!(
+            "largest relative error of the reflected and transmitted displacement amplitudes of a P pulse (Gaussian, σ = 10 cm = 5 element diameters) crossing a layer interface with Z₂/Z₁ = {:.2}: reflected {rr:.4} (theory {r_ref:.4}), transmitted {tt:.4} (theory {t_ref:.4}); plane-wave kinematics, conservative form with per-element moduli",
+            z2 / z1
+        ),
+        "impedance formulas R = (Z₁ − Z₂)/(Z₁ + Z₂), T = 2Z₁/(Z₁ + Z₂) for displacement",
+        t_ref,
+        tt,
+        err,
+        0.03,
+        vec![("x".into(), x), ("u".into(), u), ("coefficients".into(), vec![rr, tt, r_ref, t_ref])],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     fn check(id: &str) {
@@ -257,6 +328,10 @@ mod tests {
     #[test]
     fn wave_convergence() {
         check("wave.convergence");
+    }
+    #[test]
+    fn wave_interface() {
+        check("wave.interface");
     }
     #[test]
     fn wave_hourglass() {
