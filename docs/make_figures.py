@@ -222,6 +222,19 @@ def _(r, ax):
     ax.legend(fontsize=7)
 
 
+
+@plot("wave.rayleigh")
+def _(r, ax):
+    t = np.asarray(r["series"]["crossings"])
+    ax.plot(np.arange(len(t)), t * 1e3, "o", label="zero crossings of the surface mode")
+    period = 0.8 / r["reference"]
+    ax.plot(np.arange(len(t)), (t[0] + 0.5 * period * np.arange(len(t))) * 1e3, "k:", label="half periods at the Rayleigh speed")
+    ax.set_xlabel("crossing number")
+    ax.set_ylabel("time (ms)")
+    ax.set_title(f"Standing Rayleigh wave, λ = 0.8 m: speed error {r['error']:.1%}")
+    ax.legend()
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:

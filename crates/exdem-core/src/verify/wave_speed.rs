@@ -17,6 +17,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.speeds", run: speeds },
         Case { id: "wave.convergence", run: convergence },
         Case { id: "wave.interface", run: interface },
+        Case { id: "wave.rayleigh", run: rayleigh },
     ]
 }
 
@@ -124,6 +125,25 @@ fn hourglass() -> Result<CaseResult> {
     ))
 }
 
+/// ω from the zero crossings of a modal coordinate (half a period apart).
+fn angular_frequency(crossings: &[f64]) -> f64 {
+    PI * (crossings.len() - 1) as f64 / (crossings[crossings.len() - 1] - crossings[0])
+}
+
+/// Step `sim` for `steps` and return the times at which `q` changes sign.
+fn zero_crossings(sim: &mut Simulation, steps: usize, q: impl Fn(&Simulation) -> f64) -> Result<Vec<f64>> {
+    let (mut crossings, mut prev) = (Vec::new(), (sim.time, q(sim)));
+    for _ in 0..steps {
+        sim.step()?;
+        let now = (sim.time, q(sim));
+        if prev.1 * now.1 < 0.0 {
+            crossings.push(prev.0 + (now.0 - prev.0) * prev.1 / (prev.1 - now.1));
+        }
+        prev = now;
+    }
+    Ok(crossings)
+}
+
 /// Speed (m/s), theory and elements per wavelength of a free–free standing wave of `modes` half
 /// wavelengths over a strip, polarisation `c` (0: P, displacement along x; 1: S, along z).
 /// `plane`: the other displacement component of every element held (plane-wave kinematics, no
@@ -161,19 +181,11 @@ fn standing_wave_sized(packing: Packing, nu: f64, c: usize, modes: f64, plane: b
     let c0 = (modulus / mat.density).sqrt();
     let period = 2.0 * w / modes / c0;
     let steps = (3.0 * period / sim.dt) as usize;
-    let (mut crossings, mut prev) = (Vec::new(), (0.0, q(&sim)));
-    for _ in 0..steps {
-        sim.step()?;
-        let now = (sim.time, q(&sim));
-        if prev.1 * now.1 < 0.0 {
-            crossings.push(prev.0 + (now.0 - prev.0) * prev.1 / (prev.1 - now.1));
-        }
-        prev = now;
-    }
+    let crossings = zero_crossings(&mut sim, steps, q)?;
     if crossings.len() < 2 {
         return Err(crate::error::Error::input("wave.speeds", format!("{packing:?} ν = {nu}"), "the standing wave did not oscillate"));
     }
-    let omega = PI * (crossings.len() - 1) as f64 / (crossings[crossings.len() - 1] - crossings[0]);
+    let omega = angular_frequency(&crossings);
     let speed = omega * w / (modes * PI);
     let epw = 2.0 * w / modes / (2.0 * r);
     Ok((speed, c0, epw))
@@ -243,6 +255,76 @@ fn convergence() -> Result<CaseResult> {
         (order - 2.0).abs(),
         0.2,
         vec![("size".into(), size), ("error".into(), err)],
+    ))
+}
+
+/// Root ξ = c_R/c_s of the Rayleigh equation (2 − ξ²)² = 4 √(1 − κ²ξ²) √(1 − ξ²), κ = c_s/c_p.
+pub(crate) fn rayleigh_ratio(kappa: f64) -> f64 {
+    let f = |x: f64| (2.0 - x * x).powi(2) - 4.0 * (1.0 - kappa * kappa * x * x).sqrt() * (1.0 - x * x).sqrt();
+    let (mut lo, mut hi) = (0.5, 0.999_999);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(lo) * f(mid) <= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// A standing Rayleigh wave under the free top of a deep hexagonal block: two wavelengths
+/// between rollers (x held) at the ends, bottom fixed, released from the exact eigenmode shape.
+fn rayleigh() -> Result<CaseResult> {
+    let nu = 0.25;
+    let (r, wavelength, depth) = (0.01, 0.8, 1.2);
+    let mat = material(nu);
+    let model = block(mat.clone(), Packing::Hexagonal, 2.0 * wavelength + 2.0 * r, depth, r, 0)?;
+    let e = &model.elements;
+    let n = e.len();
+    let x_a = e.reference.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+    let top = e.reference.iter().map(|p| p[1]).fold(0.0, f64::max);
+    let ends: Vec<u32> = (0..n as u32).filter(|&i| (e.reference[i as usize][0] - x_a).abs() < 0.5 * r || (e.reference[i as usize][0] - x_a - 2.0 * wavelength).abs() < 0.5 * r).collect();
+    let bottom: Vec<u32> = (0..n as u32).filter(|&i| e.reference[i as usize][1] < 2.0 * r).collect();
+    let bcs = vec![hold("ends", ends.iter().filter(|i| !bottom.contains(i)).copied().collect(), dof::X), hold("bottom", bottom, dof::X | dof::Z)];
+    let mut sim = simulation(model, ElasticWaveParams::default(), bcs, 0.5)?;
+    let plane = sim.model.plane;
+    let (cs, cp) = (mat.shear_modulus().sqrt() / mat.density.sqrt(), mat.p_wave_speed(plane));
+    let xi = rayleigh_ratio(cs / cp);
+    let (q, s) = ((1.0 - xi * xi * cs * cs / (cp * cp)).sqrt(), (1.0 - xi * xi).sqrt());
+    let k = 2.0 * PI / wavelength;
+    // Depth profiles of the eigenmode (y = depth below the surface).
+    let fx = |y: f64| (-k * q * y).exp() - 2.0 * q * s / (1.0 + s * s) * (-k * s * y).exp();
+    let fz = |y: f64| q * ((-k * q * y).exp() - 2.0 / (1.0 + s * s) * (-k * s * y).exp());
+    let e = &mut sim.model.elements;
+    for i in 0..n {
+        let [x, z] = e.reference[i];
+        let (xl, y) = (x - x_a, top - z);
+        e.position[i][0] += 1e-6 * (-fx(y) * (k * xl).sin());
+        e.position[i][1] += 1e-6 * (fz(y) * (k * xl).cos());
+    }
+    let surface: Vec<usize> = (0..n).filter(|&i| e.reference[i][1] > top - 0.5 * r).collect();
+    let modal = |sim: &Simulation| surface.iter().map(|&i| sim.model.elements.displacement(i)[1] * (k * (sim.model.elements.reference[i][0] - x_a)).cos()).sum::<f64>();
+    let period = wavelength / (xi * cs);
+    let steps = (3.0 * period / sim.dt) as usize;
+    let crossings = zero_crossings(&mut sim, steps, modal)?;
+    if crossings.len() < 2 {
+        return Err(crate::error::Error::input("wave.rayleigh", "surface mode", "did not oscillate"));
+    }
+    let speed = angular_frequency(&crossings) / k;
+    let reference = xi * cs;
+    Ok(result(
+        "wave.rayleigh",
+        &format!(
+            "Rayleigh-wave speed from a standing surface wave (λ = 0.8 m = 40 element diameters, block 1.2 m deep, ν = 0.25 plane strain, conservative form, α = 0.1); c_R/c_s measured {:.4}, Rayleigh root {xi:.4}",
+            speed / cs
+        ),
+        "root of the Rayleigh equation (2 − ξ²)² = 4√(1 − κ²ξ²)√(1 − ξ²)",
+        reference,
+        speed,
+        relative(speed, reference),
+        0.02,
+        vec![("crossings".into(), crossings)],
     ))
 }
 
@@ -332,6 +414,16 @@ mod tests {
     #[test]
     fn wave_interface() {
         check("wave.interface");
+    }
+    #[test]
+    fn wave_rayleigh() {
+        check("wave.rayleigh");
+    }
+    #[test]
+    fn rayleigh_root_matches_the_known_value_for_poisson_solid() {
+        // ν = 1/4 (plane strain): c_R/c_s = √(2 − 2/√3) = 0.91940 (Rayleigh 1885).
+        let kappa = 1.0 / 3f64.sqrt();
+        assert!((super::rayleigh_ratio(kappa) - (2.0 - 2.0 / 3f64.sqrt()).sqrt()).abs() < 1e-9);
     }
     #[test]
     fn wave_hourglass() {
