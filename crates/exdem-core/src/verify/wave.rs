@@ -158,7 +158,8 @@ fn patch() -> Result<CaseResult> {
             for form in [ForceForm::Conservative, ForceForm::Paper] {
                 let mut l = law(&model, gradient, form, 0.1, corotational);
                 let fo = forces(&mut l, &model);
-                let se = inner.iter().filter(|&&i| l.stars().continuum[i]).map(|&i| (0..3).map(|c| (l.state()[i].stress[c] - exact[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max) / scale;
+                let state = l.state();
+                let se = inner.iter().filter(|&&i| l.stars().continuum[i]).map(|&i| (0..3).map(|c| (state[i].stress[c] - exact[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max) / scale;
                 // Working force: the stress on one element's side, |σ| r l.
                 let fe = inner.iter().map(|&i| norm(fo.translation[i])).fold(0.0, f64::max) / (scale * r * model.depth);
                 if gradient == Gradient::Corrected {

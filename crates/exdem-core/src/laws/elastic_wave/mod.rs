@@ -100,13 +100,20 @@ struct Kinematics {
     piola: [f64; 4],
 }
 
-/// Strain state of one element after stage 1.
+/// What the paper form reads of every neighbour besides the kinematics.
+#[derive(Clone, Copy, Debug, Default)]
+struct Local {
+    rotation: [f64; 2],
+    b: f64,
+    a: f64,
+}
+
+/// Strain state of one element (computed on request from the last stage 1).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ElementState {
     /// cos and sin of the polar rotation.
     pub rotation: [f64; 2],
-    /// Volume change b and rotation a (the polar angle when corotational; computed only where
-    /// the paper force form needs it, else on output).
+    /// Volume change b and rotation a (the polar angle when corotational).
     pub b: f64,
     pub a: f64,
     /// Strain and stress in global axes, [xx, zz, xz] (tensor shear).
@@ -133,7 +140,7 @@ pub struct ElasticWave {
     /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
     held: Vec<bool>,
     kinematics: Vec<Kinematics>,
-    state: Vec<ElementState>,
+    local: Vec<Local>,
     elastic: f64,
 }
 
@@ -173,7 +180,7 @@ impl ElasticWave {
             paper_modulus,
             held: vec![false; n],
             kinematics: vec![Kinematics::default(); n],
-            state: vec![ElementState::default(); n],
+            local: vec![Local::default(); n],
             elastic: 0.0,
         }
     }
@@ -187,8 +194,8 @@ impl ElasticWave {
     }
 
     /// Strain state of every element at the last force evaluation.
-    pub fn state(&self) -> &[ElementState] {
-        &self.state
+    pub fn state(&self) -> Vec<ElementState> {
+        (0..self.weight.len()).map(|i| self.element_state(i)).collect()
     }
 
     /// Hold b, a and the stress of these elements at zero (a boundary element of the paper).
@@ -198,57 +205,89 @@ impl ElasticWave {
         }
     }
 
-    /// Stage 1: ∇u, polar rotation, b, a, strain and stress of every element for displacements `u`.
-    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, kin: &mut [Kinematics], state: &mut [ElementState]) {
+    /// Polar rotation, strain, stress and energy of element i with displacement gradient h.
+    #[inline(always)]
+    fn constitutive(&self, i: usize, h: [f64; 4], corotational: bool, angle: bool) -> (Kinematics, ElementState) {
+        let (rot, eps, a) = if corotational {
+            // tan θ = (F_zx − F_xz) / (F_xx + F_zz) makes Rᵀ F symmetric.
+            let (y, x) = (h[2] - h[1], 2.0 + h[0] + h[3]);
+            let norm = (x * x + y * y).sqrt();
+            let (c, s) = (x / norm, y / norm);
+            // U = Rᵀ F − I, symmetric by construction of θ; computed from H to keep small strains exact.
+            let uxx = c * h[0] + s * h[2] + (c - 1.0);
+            let uzz = -s * h[1] + c * h[3] + (c - 1.0);
+            let uxz = 0.5 * ((c * h[1] + s * (1.0 + h[3])) + (-s * (1.0 + h[0]) + c * h[2]));
+            ([c, s], [uxx, uzz, uxz], if angle { s.atan2(c) } else { 0.0 })
+        } else {
+            ([1.0, 0.0], [h[0], h[3], 0.5 * (h[1] + h[2])], 0.5 * (h[2] - h[1]))
+        };
+        let (lam, mu) = (self.lambda[i], self.mu[i]);
+        let tr = eps[0] + eps[1];
+        let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
+        let [c, s] = rot;
+        let kin = Kinematics { grad: h, piola: [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]] };
+        let state = ElementState {
+            rotation: rot,
+            b: tr,
+            a,
+            strain: rotate_symmetric(eps, rot),
+            stress: rotate_symmetric(sig, rot),
+            energy: 0.5 * self.weight[i] * (sig[0] * eps[0] + sig[1] * eps[1] + 2.0 * sig[2] * eps[2]),
+        };
+        (kin, state)
+    }
+
+    fn active(&self, i: usize) -> bool {
+        !self.held[i] && self.stars.continuum[i]
+    }
+
+    /// Strain state of element i at the last force evaluation.
+    fn element_state(&self, i: usize) -> ElementState {
+        if self.active(i) {
+            self.constitutive(i, self.kinematics[i].grad, self.params.corotational, true).1
+        } else {
+            ElementState { rotation: [1.0, 0.0], ..ElementState::default() }
+        }
+    }
+
+    /// Stage 1: ∇u, polar rotation, b, a and stress of every element for displacements `u`;
+    /// returns the stored energy Σ A_i l ψ(ε_i).
+    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, kin: &mut [Kinematics], local: &mut [Local]) -> f64 {
         let stars = &self.stars;
         let angle = self.params.force == ForceForm::Paper;
-        kin.par_chunks_mut(CHUNK).zip(state.par_chunks_mut(CHUNK)).enumerate().for_each(|(chunk, (kin, out))| {
-            for (k, (kn, st)) in kin.iter_mut().zip(out.iter_mut()).enumerate() {
-                let i = chunk * CHUNK + k;
-                *st = ElementState { rotation: [1.0, 0.0], ..ElementState::default() };
-                *kn = Kinematics::default();
-                if self.held[i] || !stars.continuum[i] {
-                    continue;
+        let parts: Vec<f64> = kin
+            .par_chunks_mut(CHUNK)
+            .zip(local.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(chunk, (kin, out))| {
+                let mut energy = 0.0;
+                for (k, (kn, lo)) in kin.iter_mut().zip(out.iter_mut()).enumerate() {
+                    let i = chunk * CHUNK + k;
+                    if !self.active(i) {
+                        *kn = Kinematics::default();
+                        *lo = Local { rotation: [1.0, 0.0], b: 0.0, a: 0.0 };
+                        continue;
+                    }
+                    let ui = u(i);
+                    let mut h = [0.0; 4];
+                    for s in stars.slots(i) {
+                        let du = sub(u(stars.neighbour[s] as usize), ui);
+                        let g = stars.g[s];
+                        h = [h[0] + du[0] * g[0], h[1] + du[0] * g[1], h[2] + du[1] * g[0], h[3] + du[1] * g[1]];
+                    }
+                    let (kinematics, st) = self.constitutive(i, h, corotational, angle);
+                    *kn = kinematics;
+                    *lo = Local { rotation: st.rotation, b: st.b, a: st.a };
+                    energy += st.energy;
                 }
-                let ui = u(i);
-                let mut h = [0.0; 4];
-                for s in stars.slots(i) {
-                    let du = sub(u(stars.neighbour[s] as usize), ui);
-                    let g = stars.g[s];
-                    h = [h[0] + du[0] * g[0], h[1] + du[0] * g[1], h[2] + du[1] * g[0], h[3] + du[1] * g[1]];
-                }
-                let (rot, eps, a) = if corotational {
-                    // tan θ = (F_zx − F_xz) / (F_xx + F_zz) makes Rᵀ F symmetric.
-                    let (y, x) = (h[2] - h[1], 2.0 + h[0] + h[3]);
-                    let norm = (x * x + y * y).sqrt();
-                    let (c, s) = (x / norm, y / norm);
-                    // U = Rᵀ F − I, symmetric by construction of θ; computed from H to keep small strains exact.
-                    let uxx = c * h[0] + s * h[2] + (c - 1.0);
-                    let uzz = -s * h[1] + c * h[3] + (c - 1.0);
-                    let uxz = 0.5 * ((c * h[1] + s * (1.0 + h[3])) + (-s * (1.0 + h[0]) + c * h[2]));
-                    ([c, s], [uxx, uzz, uxz], if angle { s.atan2(c) } else { 0.0 })
-                } else {
-                    ([1.0, 0.0], [h[0], h[3], 0.5 * (h[1] + h[2])], 0.5 * (h[2] - h[1]))
-                };
-                let (lam, mu) = (self.lambda[i], self.mu[i]);
-                let tr = eps[0] + eps[1];
-                let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
-                let [c, s] = rot;
-                *kn = Kinematics { grad: h, piola: [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]] };
-                *st = ElementState {
-                    rotation: rot,
-                    b: tr,
-                    a,
-                    strain: rotate_symmetric(eps, rot),
-                    stress: rotate_symmetric(sig, rot),
-                    energy: 0.5 * self.weight[i] * (sig[0] * eps[0] + sig[1] * eps[1] + 2.0 * sig[2] * eps[2]),
-                };
-            }
-        });
+                energy
+            })
+            .collect();
+        parts.iter().sum()
     }
 
     /// Stage 2: add the forces of the strain state to `out`; returns the hourglass energy.
-    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), kin: &[Kinematics], state: &[ElementState], out: &mut [Vec2]) -> f64 {
+    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), kin: &[Kinematics], local: &[Local], out: &mut [Vec2]) -> f64 {
         let stars = &self.stars;
         let (form, alpha) = (self.params.force, self.params.hourglass);
         let parts: Vec<f64> = out
@@ -258,7 +297,7 @@ impl ElasticWave {
                 let mut hourglass = 0.0;
                 for (k, f) in out.iter_mut().enumerate() {
                     let i = chunk * CHUNK + k;
-                    let (si, ki) = (&state[i], &kin[i]);
+                    let (si, ki) = (&local[i], &kin[i]);
                     let (wi, ui) = (self.weight[i], u(i));
                     let mut fi = [0.0; 2];
                     for s in stars.slots(i) {
@@ -272,7 +311,7 @@ impl ElasticWave {
                                 fi = add(fi, sub(scale(pi, wi), scale(pj, self.weight[j])));
                             }
                             ForceForm::Paper => {
-                                let (sj, [c, sn]) = (&state[j], si.rotation);
+                                let (sj, [c, sn]) = (&local[j], si.rotation);
                                 let gr = [c * g[0] - sn * g[1], sn * g[0] + c * g[1]];
                                 let p = self.paper_modulus[i] * (sj.b - si.b);
                                 let q = 2.0 * self.mu[i] * (sj.a - si.a);
@@ -305,12 +344,11 @@ impl Interaction for ElasticWave {
     fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {
         let e = &model.elements;
         let u = |i: usize| sub(e.position[i], e.reference[i]);
-        let (mut kin, mut state) = (std::mem::take(&mut self.kinematics), std::mem::take(&mut self.state));
-        self.strain_stage(&u, self.params.corotational, &mut kin, &mut state);
-        let hourglass = self.force_stage(&u, &kin, &state, &mut out.translation);
-        let stored: Vec<f64> = state.par_chunks(CHUNK).map(|c| c.iter().map(|s| s.energy).sum()).collect();
-        self.elastic = stored.iter().sum::<f64>() + hourglass;
-        (self.kinematics, self.state) = (kin, state);
+        let (mut kin, mut local) = (std::mem::take(&mut self.kinematics), std::mem::take(&mut self.local));
+        let stored = self.strain_stage(&u, self.params.corotational, &mut kin, &mut local);
+        let hourglass = self.force_stage(&u, &kin, &local, &mut out.translation);
+        self.elastic = stored + hourglass;
+        (self.kinematics, self.local) = (kin, local);
     }
 
     fn energy(&self) -> LawEnergy {
@@ -320,12 +358,12 @@ impl Interaction for ElasticWave {
     /// The small-strain operator applied to v: exact at the reference state (the conservative
     /// form is linear in u there); about a deformed state it leaves out the geometric stiffness.
     fn add_stiffness_product(&self, _model: &Model, v: &Dofs, y: &mut Dofs) {
-        let n = self.state.len();
-        let (mut kin, mut state) = (vec![Kinematics::default(); n], vec![ElementState::default(); n]);
+        let n = self.weight.len();
+        let (mut kin, mut local) = (vec![Kinematics::default(); n], vec![Local::default(); n]);
         let u = |i: usize| v.translation[i];
-        self.strain_stage(&u, false, &mut kin, &mut state);
+        self.strain_stage(&u, false, &mut kin, &mut local);
         let mut f = vec![[0.0; 2]; n];
-        self.force_stage(&u, &kin, &state, &mut f);
+        self.force_stage(&u, &kin, &local, &mut f);
         for (yi, fi) in y.translation.iter_mut().zip(&f) {
             *yi = sub(*yi, *fi);
         }
@@ -348,7 +386,7 @@ impl Interaction for ElasticWave {
         if !self.params.failure {
             return;
         }
-        let (e, stars) = (&model.elements, &self.stars);
+        let (e, stars, state) = (&model.elements, &self.stars, self.state());
         for i in 0..e.len() {
             for s in stars.slots(i) {
                 let j = stars.neighbour[s] as usize;
@@ -357,7 +395,7 @@ impl Interaction for ElasticWave {
                 }
                 let d = sub(e.position[j], e.position[i]);
                 let n = scale(d, 1.0 / norm(d));
-                let (a, b) = (self.state[i].stress, self.state[j].stress);
+                let (a, b) = (state[i].stress, state[j].stress);
                 let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
                 let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
                 let normal = traction[0] * n[0] + traction[1] * n[1];
@@ -383,13 +421,10 @@ impl Interaction for ElasticWave {
     }
 
     fn element_fields(&self, out: &mut Vec<(String, Vec<f64>)>) {
-        let field = |name: &str, f: &dyn Fn(&ElementState) -> f64| (name.to_string(), self.state.iter().map(f).collect());
+        let state = self.state();
+        let field = |name: &str, f: &dyn Fn(&ElementState) -> f64| (name.to_string(), state.iter().map(f).collect());
         out.push(field("b", &|s| s.b));
-        if self.params.corotational {
-            out.push(field("a", &|s| s.rotation[1].atan2(s.rotation[0])));
-        } else {
-            out.push(field("a", &|s| s.a));
-        }
+        out.push(field("a", &|s| s.a));
         out.push(field("strain_xx", &|s| s.strain[0]));
         out.push(field("strain_zz", &|s| s.strain[1]));
         out.push(field("strain_xz", &|s| s.strain[2]));
