@@ -37,6 +37,17 @@ pub(crate) fn material(nu: f64) -> Material {
     }
 }
 
+/// Reproducible uniform numbers in [−½, ½).
+pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Packing {
     Hexagonal,
@@ -147,7 +158,8 @@ fn patch() -> Result<CaseResult> {
             for form in [ForceForm::Conservative, ForceForm::Paper] {
                 let mut l = law(&model, gradient, form, 0.1, corotational);
                 let fo = forces(&mut l, &model);
-                let se = inner.iter().filter(|&&i| l.stars().continuum[i]).map(|&i| (0..3).map(|c| (l.state()[i].stress[c] - exact[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max) / scale;
+                let state = l.state();
+                let se = inner.iter().filter(|&&i| l.stars().continuum[i]).map(|&i| (0..3).map(|c| (state[i].stress[c] - exact[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max) / scale;
                 // Working force: the stress on one element's side, |σ| r l.
                 let fe = inner.iter().map(|&i| norm(fo.translation[i])).fold(0.0, f64::max) / (scale * r * model.depth);
                 if gradient == Gradient::Corrected {
@@ -216,6 +228,7 @@ fn two_disc() -> Result<CaseResult> {
                 hourglass: 0.0,
                 corotational: false,
                 normalise: false,
+                failure: false,
             };
             let mut literal = ElasticWave::new(&model, params.clone());
             literal.hold_strain(&[0]);
@@ -257,13 +270,7 @@ fn free_block(force: ForceForm, steps: usize, safety: f64, smooth: bool) -> Resu
     let model = block(material(0.3), Packing::Random, w, h, r, 11)?;
     let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Corrected, force, 0.1, true))];
     let mut sim = Simulation::new(model, laws, vec![], [0.0, 0.0], 1.0)?;
-    let mut seed = 0x2545_F491_4F6C_DD1Du64;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = xorshift(0x2545_F491_4F6C_DD1D);
     let e = &mut sim.model.elements;
     for i in 0..e.len() {
         if smooth {
@@ -379,7 +386,11 @@ fn energy() -> Result<CaseResult> {
 
 fn rigid_rotation() -> Result<CaseResult> {
     let (w, h, r) = (0.6, 0.4, 0.03);
-    let model = block(material(0.3), Packing::Random, w, h, r, 5)?;
+    // Strengths a millionth of the working stress (E × 1e-4): any spurious stress would break links.
+    let mut mat = material(0.3);
+    mat.tensile_strength = 1e-6 * mat.youngs_modulus * 1e-4;
+    mat.cohesion = mat.tensile_strength;
+    let model = block(mat, Packing::Random, w, h, r, 5)?;
     let mut working = model.clone();
     // Working force: a 1e-4 uniaxial strain of the same block.
     deform(&mut working, [1.0 + 1e-4, 0.0, 0.0, 1.0]);
@@ -388,38 +399,33 @@ fn rigid_rotation() -> Result<CaseResult> {
     let (mut angles, mut ratio) = (vec![], vec![]);
     let mut worst: f64 = 0.0;
     let mut rotated = model.clone();
-    let mut l = law(&rotated, Gradient::Corrected, ForceForm::Conservative, 0.1, true);
+    let mut l = ElasticWave::new(&rotated, ElasticWaveParams { failure: true, ..Default::default() });
     let mut small = law(&rotated, Gradient::Corrected, ForceForm::Conservative, 0.1, false);
     let mut small_ratio = vec![];
+    let mut broken = Vec::new();
     for k in 0..=18 {
         let phi = (5.0 * k as f64).to_radians();
         let (s, c) = phi.sin_cos();
         deform(&mut rotated, [c, -s, s, c]);
         let f = forces(&mut l, &rotated).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max) / f_work;
+        l.failed_links(&rotated, &mut broken);
         let fs = forces(&mut small, &rotated).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max) / f_work;
         worst = worst.max(f);
         angles.push(5.0 * k as f64);
         ratio.push(f);
         small_ratio.push(fs);
     }
-    // Links that a tension criterion on the link strain would break: any stretched link.
-    let stretched = rotated
-        .links
-        .pairs
-        .iter()
-        .zip(&rotated.links.length)
-        .filter(|(p, &len)| norm(sub(rotated.elements.position[p[1] as usize], rotated.elements.position[p[0] as usize])) - len > 1e-9 * len)
-        .count();
     Ok(result(
         "wave.rigid_rotation",
         &format!(
-            "largest element force of a random block rotated rigidly by 0…90°, relative to the largest force under a 1e-4 strain (small-strain kinematics at 90°: {:.2e}; links stretched at 90°: {stretched})",
-            small_ratio.last().unwrap()
+            "largest element force of a random block rotated rigidly by 0…90°, relative to the largest force under a 1e-4 strain (small-strain kinematics at 90°: {:.2e}); links failed with strengths of 1e-6 of the working stress: {}",
+            small_ratio.last().unwrap(),
+            broken.len()
         ),
-        "objectivity: a rigid rotation produces no force",
+        "objectivity: a rigid rotation produces no force and breaks nothing",
         0.0,
         worst,
-        worst,
+        if broken.is_empty() { worst } else { f64::INFINITY },
         1e-9,
         vec![("angle".into(), angles), ("corotational".into(), ratio), ("small_strain".into(), small_ratio)],
     ))

@@ -2,7 +2,7 @@
 
 use std::f64::consts::PI;
 
-use super::wave::{block, material, Packing};
+use super::wave::{block, material, xorshift, Packing};
 use super::{relative, result, Case, CaseResult};
 use crate::boundary::{BoundaryCondition, Prescription};
 use crate::error::Result;
@@ -16,17 +16,9 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.hourglass", run: hourglass },
         Case { id: "wave.speeds", run: speeds },
         Case { id: "wave.convergence", run: convergence },
+        Case { id: "wave.interface", run: interface },
+        Case { id: "wave.rayleigh", run: rayleigh },
     ]
-}
-
-fn xorshift(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    }
 }
 
 fn simulation(model: Model, params: ElasticWaveParams, conditions: Vec<BoundaryCondition>, safety: f64) -> Result<Simulation> {
@@ -133,6 +125,25 @@ fn hourglass() -> Result<CaseResult> {
     ))
 }
 
+/// ω from the zero crossings of a modal coordinate (half a period apart).
+fn angular_frequency(crossings: &[f64]) -> f64 {
+    PI * (crossings.len() - 1) as f64 / (crossings[crossings.len() - 1] - crossings[0])
+}
+
+/// Step `sim` for `steps` and return the times at which `q` changes sign.
+fn zero_crossings(sim: &mut Simulation, steps: usize, q: impl Fn(&Simulation) -> f64) -> Result<Vec<f64>> {
+    let (mut crossings, mut prev) = (Vec::new(), (sim.time, q(sim)));
+    for _ in 0..steps {
+        sim.step()?;
+        let now = (sim.time, q(sim));
+        if prev.1 * now.1 < 0.0 {
+            crossings.push(prev.0 + (now.0 - prev.0) * prev.1 / (prev.1 - now.1));
+        }
+        prev = now;
+    }
+    Ok(crossings)
+}
+
 /// Speed (m/s), theory and elements per wavelength of a free–free standing wave of `modes` half
 /// wavelengths over a strip, polarisation `c` (0: P, displacement along x; 1: S, along z).
 /// `plane`: the other displacement component of every element held (plane-wave kinematics, no
@@ -170,19 +181,11 @@ fn standing_wave_sized(packing: Packing, nu: f64, c: usize, modes: f64, plane: b
     let c0 = (modulus / mat.density).sqrt();
     let period = 2.0 * w / modes / c0;
     let steps = (3.0 * period / sim.dt) as usize;
-    let (mut crossings, mut prev) = (Vec::new(), (0.0, q(&sim)));
-    for _ in 0..steps {
-        sim.step()?;
-        let now = (sim.time, q(&sim));
-        if prev.1 * now.1 < 0.0 {
-            crossings.push(prev.0 + (now.0 - prev.0) * prev.1 / (prev.1 - now.1));
-        }
-        prev = now;
-    }
+    let crossings = zero_crossings(&mut sim, steps, q)?;
     if crossings.len() < 2 {
         return Err(crate::error::Error::input("wave.speeds", format!("{packing:?} ν = {nu}"), "the standing wave did not oscillate"));
     }
-    let omega = PI * (crossings.len() - 1) as f64 / (crossings[crossings.len() - 1] - crossings[0]);
+    let omega = angular_frequency(&crossings);
     let speed = omega * w / (modes * PI);
     let epw = 2.0 * w / modes / (2.0 * r);
     Ok((speed, c0, epw))
@@ -255,6 +258,146 @@ fn convergence() -> Result<CaseResult> {
     ))
 }
 
+/// Root ξ = c_R/c_s of the Rayleigh equation (2 − ξ²)² = 4 √(1 − κ²ξ²) √(1 − ξ²), κ = c_s/c_p.
+pub(crate) fn rayleigh_ratio(kappa: f64) -> f64 {
+    let f = |x: f64| (2.0 - x * x).powi(2) - 4.0 * (1.0 - kappa * kappa * x * x).sqrt() * (1.0 - x * x).sqrt();
+    let (mut lo, mut hi) = (0.5, 0.999_999);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(lo) * f(mid) <= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// A standing Rayleigh wave under the free top of a deep hexagonal block: two wavelengths
+/// between rollers (x held) at the ends, bottom fixed, released from the exact eigenmode shape.
+fn rayleigh() -> Result<CaseResult> {
+    let nu = 0.25;
+    let (r, wavelength, depth) = (0.01, 0.8, 1.2);
+    let mat = material(nu);
+    let model = block(mat.clone(), Packing::Hexagonal, 2.0 * wavelength + 2.0 * r, depth, r, 0)?;
+    let e = &model.elements;
+    let n = e.len();
+    let x_a = e.reference.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+    let top = e.reference.iter().map(|p| p[1]).fold(0.0, f64::max);
+    let ends: Vec<u32> = (0..n as u32).filter(|&i| (e.reference[i as usize][0] - x_a).abs() < 0.5 * r || (e.reference[i as usize][0] - x_a - 2.0 * wavelength).abs() < 0.5 * r).collect();
+    let bottom: Vec<u32> = (0..n as u32).filter(|&i| e.reference[i as usize][1] < 2.0 * r).collect();
+    let bcs = vec![hold("ends", ends.iter().filter(|i| !bottom.contains(i)).copied().collect(), dof::X), hold("bottom", bottom, dof::X | dof::Z)];
+    let mut sim = simulation(model, ElasticWaveParams::default(), bcs, 0.5)?;
+    let plane = sim.model.plane;
+    let (cs, cp) = (mat.shear_modulus().sqrt() / mat.density.sqrt(), mat.p_wave_speed(plane));
+    let xi = rayleigh_ratio(cs / cp);
+    let (q, s) = ((1.0 - xi * xi * cs * cs / (cp * cp)).sqrt(), (1.0 - xi * xi).sqrt());
+    let k = 2.0 * PI / wavelength;
+    // Depth profiles of the eigenmode (y = depth below the surface).
+    let fx = |y: f64| (-k * q * y).exp() - 2.0 * q * s / (1.0 + s * s) * (-k * s * y).exp();
+    let fz = |y: f64| q * ((-k * q * y).exp() - 2.0 / (1.0 + s * s) * (-k * s * y).exp());
+    let e = &mut sim.model.elements;
+    for i in 0..n {
+        let [x, z] = e.reference[i];
+        let (xl, y) = (x - x_a, top - z);
+        e.position[i][0] += 1e-6 * (-fx(y) * (k * xl).sin());
+        e.position[i][1] += 1e-6 * (fz(y) * (k * xl).cos());
+    }
+    let surface: Vec<usize> = (0..n).filter(|&i| e.reference[i][1] > top - 0.5 * r).collect();
+    let modal = |sim: &Simulation| surface.iter().map(|&i| sim.model.elements.displacement(i)[1] * (k * (sim.model.elements.reference[i][0] - x_a)).cos()).sum::<f64>();
+    let period = wavelength / (xi * cs);
+    let steps = (3.0 * period / sim.dt) as usize;
+    let crossings = zero_crossings(&mut sim, steps, modal)?;
+    if crossings.len() < 2 {
+        return Err(crate::error::Error::input("wave.rayleigh", "surface mode", "did not oscillate"));
+    }
+    let speed = angular_frequency(&crossings) / k;
+    let reference = xi * cs;
+    Ok(result(
+        "wave.rayleigh",
+        &format!(
+            "Rayleigh-wave speed from a standing surface wave (λ = 0.8 m = 40 element diameters, block 1.2 m deep, ν = 0.25 plane strain, conservative form, α = 0.1); c_R/c_s measured {:.4}, Rayleigh root {xi:.4}",
+            speed / cs
+        ),
+        "root of the Rayleigh equation (2 − ξ²)² = 4√(1 − κ²ξ²)√(1 − ξ²)",
+        reference,
+        speed,
+        relative(speed, reference),
+        0.02,
+        vec![("crossings".into(), crossings)],
+    ))
+}
+
+/// A P pulse crossing the interface of a two-layer hexagonal strip (the right layer four times
+/// stiffer, same density: Z₂ = 2 Z₁), plane-wave kinematics. Returns (reflected, transmitted)
+/// peak displacements over the incident one.
+fn interface() -> Result<CaseResult> {
+    let (w, h, r) = (4.0, 0.12, 0.01);
+    let soft = material(0.25);
+    let mut stiff = material(0.25);
+    stiff.name = "stiff".into();
+    stiff.youngs_modulus *= 4.0;
+    let mut model = block(soft.clone(), Packing::Hexagonal, w, h, r, 0)?;
+    model.materials.push(stiff.clone());
+    let e = &mut model.elements;
+    for i in 0..e.len() {
+        if e.reference[i][0] > 0.5 * w {
+            e.material[i] = 1;
+            e.mass[i] = stiff.density * e.area[i] * model.depth;
+            e.inertia[i] = 0.5 * e.mass[i] * e.radius[i] * e.radius[i];
+        }
+    }
+    let all: Vec<u32> = (0..e.len() as u32).collect();
+    let mut sim = simulation(model, ElasticWaveParams::default(), vec![hold("plane", all, dof::Z)], 0.5)?;
+    let plane = sim.model.plane;
+    let (c1, c2) = (soft.p_wave_speed(plane), stiff.p_wave_speed(plane));
+    let (z1, z2) = (soft.density * c1, stiff.density * c2);
+    // Right-going Gaussian pulse u = A g(x − x₀), v = −c₁ A g′(x − x₀).
+    let (amplitude, x0, width) = (1e-6, 0.25 * w, 0.1);
+    let e = &mut sim.model.elements;
+    for i in 0..e.len() {
+        let s = (e.reference[i][0] - x0) / width;
+        let g = (-0.5 * s * s).exp();
+        e.position[i][0] += amplitude * g;
+        e.velocity[i][0] = c1 * amplitude * g * s / width;
+    }
+    // Stop when the transmitted pulse has run 0.3 w past the interface.
+    let t_end = (0.5 * w - x0) / c1 + 0.3 * w / c2;
+    let steps = (t_end / sim.dt) as usize;
+    sim.run(steps as u64)?;
+    let e = &sim.model.elements;
+    let (mut reflected, mut transmitted) = (0.0f64, 0.0f64);
+    let (mut x, mut u) = (vec![], vec![]);
+    for i in 0..e.len() {
+        let (xi, ui) = (e.reference[i][0], e.displacement(i)[0]);
+        if xi < 0.5 * w - 3.0 * width {
+            reflected = if ui.abs() > reflected.abs() { ui } else { reflected };
+        } else if xi > 0.5 * w + 3.0 * width {
+            transmitted = if ui.abs() > transmitted.abs() { ui } else { transmitted };
+        }
+        if e.reference[i][1] < 2.0 * r {
+            x.push(xi);
+            u.push(ui / amplitude);
+        }
+    }
+    let (rr, tt) = (reflected / amplitude, transmitted / amplitude);
+    let (r_ref, t_ref) = ((z1 - z2) / (z1 + z2), 2.0 * z1 / (z1 + z2));
+    let err = ((rr - r_ref).abs() / r_ref.abs()).max((tt - t_ref).abs() / t_ref);
+    Ok(result(
+        "wave.interface",
+        &format!(
+            "largest relative error of the reflected and transmitted displacement amplitudes of a P pulse (Gaussian, σ = 10 cm = 5 element diameters) crossing a layer interface with Z₂/Z₁ = {:.2}: reflected {rr:.4} (theory {r_ref:.4}), transmitted {tt:.4} (theory {t_ref:.4}); plane-wave kinematics, conservative form with per-element moduli",
+            z2 / z1
+        ),
+        "impedance formulas R = (Z₁ − Z₂)/(Z₁ + Z₂), T = 2Z₁/(Z₁ + Z₂) for displacement",
+        t_ref,
+        tt,
+        err,
+        0.03,
+        vec![("x".into(), x), ("u".into(), u), ("coefficients".into(), vec![rr, tt, r_ref, t_ref])],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     fn check(id: &str) {
@@ -267,6 +410,20 @@ mod tests {
     #[test]
     fn wave_convergence() {
         check("wave.convergence");
+    }
+    #[test]
+    fn wave_interface() {
+        check("wave.interface");
+    }
+    #[test]
+    fn wave_rayleigh() {
+        check("wave.rayleigh");
+    }
+    #[test]
+    fn rayleigh_root_matches_the_known_value_for_poisson_solid() {
+        // ν = 1/4 (plane strain): c_R/c_s = √(2 − 2/√3) = 0.91940 (Rayleigh 1885).
+        let kappa = 1.0 / 3f64.sqrt();
+        assert!((super::rayleigh_ratio(kappa) - (2.0 - 2.0 / 3f64.sqrt()).sqrt()).abs() < 1e-9);
     }
     #[test]
     fn wave_hourglass() {
