@@ -97,8 +97,9 @@ pub struct Simulation {
     damping_dissipated: f64,
     boundary_work: f64,
     radiated: f64,
-    /// −β K v of the last evaluation.
+    /// −β K v of the last evaluation, and the velocities it is computed from.
     viscous: Dofs,
+    velocity_dofs: Dofs,
     /// Per element and dof (x, z): the absorbing dashpot c and its free-field drive c v_ff(t).
     absorb_c: Vec<[f64; 2]>,
     absorb_drive: Vec<[f64; 2]>,
@@ -139,6 +140,7 @@ impl Simulation {
             boundary_work: 0.0,
             radiated: 0.0,
             viscous: Dofs::zeros(n),
+            velocity_dofs: Dofs::zeros(n),
             absorb_c: vec![[0.0; 2]; n],
             absorb_drive: vec![[0.0; 2]; n],
             bc_values: Vec::new(),
@@ -262,9 +264,10 @@ impl Simulation {
         let beta = self.damping.stiffness_proportional;
         if beta > 0.0 {
             let e = &self.model.elements;
-            let v = Dofs { translation: e.velocity.clone(), rotation: e.angular_velocity.clone() };
+            self.velocity_dofs.translation.copy_from_slice(&e.velocity);
+            self.velocity_dofs.rotation.copy_from_slice(&e.angular_velocity);
             for law in &self.laws {
-                law.add_damping_product(&self.model, &v, &mut self.viscous);
+                law.add_damping_product(&self.model, &self.velocity_dofs, &mut self.viscous);
             }
             for f in self.viscous.translation.iter_mut() {
                 *f = [-beta * f[0], -beta * f[1]];

@@ -142,6 +142,9 @@ pub struct ElasticWave {
     kinematics: Vec<Kinematics>,
     local: Vec<Local>,
     elastic: f64,
+    /// Buffers of the stiffness product, kept so that stiffness-proportional damping, which needs
+    /// the product every step, allocates nothing in the step loop.
+    product_scratch: std::sync::Mutex<(Vec<Kinematics>, Vec<Local>, Vec<Vec2>)>,
 }
 
 /// R T Rᵀ for a symmetric T = [xx, zz, xz], R the rotation by (cos, sin).
@@ -182,6 +185,7 @@ impl ElasticWave {
             kinematics: vec![Kinematics::default(); n],
             local: vec![Local::default(); n],
             elastic: 0.0,
+            product_scratch: Default::default(),
         }
     }
 
@@ -359,12 +363,16 @@ impl Interaction for ElasticWave {
     /// form is linear in u there); about a deformed state it leaves out the geometric stiffness.
     fn add_stiffness_product(&self, _model: &Model, v: &Dofs, y: &mut Dofs) {
         let n = self.weight.len();
-        let (mut kin, mut local) = (vec![Kinematics::default(); n], vec![Local::default(); n]);
+        let mut scratch = self.product_scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let (kin, local, f) = &mut *scratch;
+        kin.resize(n, Kinematics::default());
+        local.resize(n, Local::default());
+        f.clear();
+        f.resize(n, [0.0; 2]);
         let u = |i: usize| v.translation[i];
-        self.strain_stage(&u, false, &mut kin, &mut local);
-        let mut f = vec![[0.0; 2]; n];
-        self.force_stage(&u, &kin, &local, &mut f);
-        for (yi, fi) in y.translation.iter_mut().zip(&f) {
+        self.strain_stage(&u, false, kin, local);
+        self.force_stage(&u, kin, local, f);
+        for (yi, fi) in y.translation.iter_mut().zip(f.iter()) {
             *yi = sub(*yi, *fi);
         }
     }
