@@ -198,7 +198,7 @@ impl Default for LawsSpec {
     }
 }
 
-/// `[laws.elastic_wave]`: the Suzuki–Hakuno continuum law on the links (docs/case-format-elastic-wave.md).
+/// `[laws.elastic_wave]`: the Suzuki–Hakuno continuum law on the links (docs/case-format.md, `[laws.elastic_wave]`).
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ElasticWaveSpec {
