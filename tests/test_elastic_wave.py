@@ -39,3 +39,22 @@ def test_uniform_strain_gives_hookes_stress_in_the_element_fields():
 def test_bad_elastic_wave_key_names_the_field():
     with pytest.raises(exdem.InputError, match=r"laws\.elastic_wave\.gradient"):
         exdem.Simulation(wave_case(gradient="corected"))
+
+
+def test_elastic_wave_can_be_limited_to_some_regions():
+    rock = {"name": "rock", "E": 1e8, "nu": 0.25, "rho": 2000}
+    case = {
+        "material": [rock],
+        "region": [{"name": "soil", "material": "rock", "packing": "hexagonal", "rectangle": [0, 0, 1, 0.5], "radius": 0.05},
+                   {"name": "block", "material": "rock", "packing": "hexagonal", "rectangle": [0, 0.5, 1, 1], "radius": 0.05}],
+        "links": {"gap_tolerance": 0.2},
+        "laws": {"elastic_wave": {"regions": ["soil"]}},
+        "stage": [{"name": "s", "steps": 1}],
+    }
+    sim = exdem.Simulation(case)
+    continuum = sim.element_fields()["continuum"]
+    soil = sim.groups["soil"]
+    assert continuum[soil].all() and not continuum[sim.groups["block"]].any()
+    bad = dict(case, laws={"elastic_wave": {"regions": ["soyl"]}})
+    with pytest.raises(exdem.InputError, match=r"laws.elastic_wave.regions.*did you mean `soil`"):
+        exdem.Simulation(bad)

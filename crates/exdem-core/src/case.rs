@@ -217,6 +217,9 @@ pub struct ElasticWaveSpec {
     /// Break links by the stress across them (tension, Mohr–Coulomb) with the materials' strengths.
     #[serde(default)]
     pub failure: bool,
+    /// Regions whose elements form the continuum (default: all); links to other elements are
+    /// left to the other laws.
+    pub regions: Option<Vec<String>>,
 }
 
 fn corrected() -> Gradient {
@@ -860,7 +863,20 @@ impl CaseFile {
             if model.links.is_empty() {
                 return Err(Error::input("laws.elastic_wave", "no links", "the elastic-wave law acts on links: add a [links] table (gap_tolerance) that links the elements"));
             }
-            let params = ElasticWaveParams { gradient: ew.gradient, force: ew.force, modulus: ew.modulus, hourglass: ew.hourglass, corotational: ew.corotational, normalise: true, failure: ew.failure };
+            let regions = match &ew.regions {
+                None => None,
+                Some(names) => Some(names.iter().map(|n| lookup("laws.elastic_wave.regions".into(), n, &region_names).map(|r| r as u32)).collect::<Result<Vec<u32>>>()?),
+            };
+            let params = ElasticWaveParams {
+                gradient: ew.gradient,
+                force: ew.force,
+                modulus: ew.modulus,
+                hourglass: ew.hourglass,
+                corotational: ew.corotational,
+                normalise: true,
+                failure: ew.failure,
+                regions,
+            };
             laws.push(Box::new(ElasticWave::new(&model, params)));
         }
         if laws.is_empty() {

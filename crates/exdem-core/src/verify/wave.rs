@@ -229,6 +229,7 @@ fn two_disc() -> Result<CaseResult> {
                 corotational: false,
                 normalise: false,
                 failure: false,
+                regions: None,
             };
             let mut literal = ElasticWave::new(&model, params.clone());
             literal.hold_strain(&[0]);

@@ -70,6 +70,9 @@ pub struct ElasticWaveParams {
     /// strength, shear when |t·σ̄n| exceeds c + max(−n·σ̄n, 0) tan φ (Mohr–Coulomb), with σ̄ the
     /// mean stress of the two elements and the weaker material's strengths.
     pub failure: bool,
+    /// The regions (indices) whose elements form the continuum; `None`: every element. Links to
+    /// elements outside are left to other laws (e.g. a frame of pore springs standing on soil).
+    pub regions: Option<Vec<u32>>,
 }
 
 impl Default for ElasticWaveParams {
@@ -82,6 +85,7 @@ impl Default for ElasticWaveParams {
             corotational: true,
             normalise: true,
             failure: false,
+            regions: None,
         }
     }
 }

@@ -50,7 +50,7 @@ impl Stars {
         let e = &model.elements;
         let links = &model.links;
         let n = e.len();
-        let mut continuum = vec![true; n];
+        let mut continuum: Vec<bool> = (0..n).map(|i| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i]))).collect();
         let live = |s: usize, continuum: &[bool]| {
             links.state[links.link[s] as usize] != LinkState::Broken && continuum[links.neighbour[s] as usize]
         };
