@@ -9,6 +9,7 @@ use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
 use crate::error::{Error, Result};
 use crate::geom::Wall;
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
+use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants, PoreSpringParams, PoreSprings};
 use crate::laws::Interaction;
 use crate::material::{Material, Plane};
 use crate::model::{dof, Links, Model};
@@ -184,12 +185,42 @@ pub struct GroupSpec {
 #[serde(deny_unknown_fields)]
 pub struct LawsSpec {
     pub element_springs: Option<ElementSpringsSpec>,
+    pub pore_springs: Option<PoreSpringsSpec>,
 }
 
 impl Default for LawsSpec {
     fn default() -> Self {
-        LawsSpec { element_springs: Some(ElementSpringsSpec::default()) }
+        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), pore_springs: None }
     }
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BreakageSpec {
+    None,
+    Brittle,
+    Softening,
+}
+
+/// Pore springs (Meguro–Hakuno); see docs/case-format-pore-springs.md.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PoreSpringsSpec {
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// k_n = c1 E l; give c1 and c2 together. Default: calibrated per material so that a regular
+    /// hexagonal assembly has the material's E and ν in the model's plane.
+    pub c1: Option<f64>,
+    /// k_t = c2 G l.
+    pub c2: Option<f64>,
+    #[serde(default = "brittle")]
+    pub breakage: BreakageSpec,
+    /// G_f (J/m²), with breakage = "softening".
+    pub fracture_energy: Option<f64>,
+}
+
+fn brittle() -> BreakageSpec {
+    BreakageSpec::Brittle
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -620,6 +651,56 @@ fn prescription(at: &str, b: &BcSpec) -> Result<Prescription> {
     })
 }
 
+/// c1, c2 per material (given, or calibrated to the material's E and ν) and the breakage mode.
+fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model) -> Result<PoreSpringParams> {
+    let at = "laws.pore_springs";
+    let (c1, c2) = match (ps.c1, ps.c2) {
+        (Some(c1), Some(c2)) => {
+            positive(format!("{at}.c1"), c1)?;
+            if !(c2 >= 0.0 && c2.is_finite()) {
+                return Err(Error::input(format!("{at}.c2"), c2, "must be a finite number >= 0"));
+            }
+            (vec![c1; model.materials.len()], vec![c2; model.materials.len()])
+        }
+        (None, None) => {
+            let mut c = (Vec::new(), Vec::new());
+            for m in &model.materials {
+                let target = ElasticConstants { youngs_modulus: m.youngs_modulus, poisson_ratio: m.poisson_ratio };
+                let (c1, c2) = calibrate(m, target, model.plane)
+                    .map_err(|why| Error::input(format!("material[{}].nu", m.name), m.poisson_ratio, format!("{why}; give laws.pore_springs.c1 and c2 explicitly or lower nu")))?;
+                c.0.push(c1);
+                c.1.push(c2);
+            }
+            c
+        }
+        (Some(_), None) => return Err(Error::input(format!("{at}.c2"), "(missing)", "give c1 and c2 together, or neither to calibrate them from E and nu")),
+        (None, Some(_)) => return Err(Error::input(format!("{at}.c1"), "(missing)", "give c1 and c2 together, or neither to calibrate them from E and nu")),
+    };
+    let breakage = match (ps.breakage, ps.fracture_energy) {
+        (BreakageSpec::None, None) => Breakage::None,
+        (BreakageSpec::Brittle, None) => Breakage::Brittle,
+        (BreakageSpec::Softening, Some(g)) => Breakage::Softening { fracture_energy: positive(format!("{at}.fracture_energy"), g)? },
+        (BreakageSpec::Softening, None) => return Err(Error::input(format!("{at}.fracture_energy"), "(missing)", "breakage = \"softening\" needs the fracture energy G_f (J/m²)")),
+        (_, Some(g)) => return Err(Error::input(format!("{at}.fracture_energy"), g, "only used with breakage = \"softening\"")),
+    };
+    if breakage != Breakage::None {
+        let linked: std::collections::BTreeSet<u32> = model.links.pairs.iter().flat_map(|p| p.map(|i| model.elements.material[i as usize])).collect();
+        for &k in &linked {
+            let m = &model.materials[k as usize];
+            for (key, value) in [("tensile_strength", m.tensile_strength), ("cohesion", m.cohesion)] {
+                if !(value > 0.0) {
+                    return Err(Error::input(
+                        format!("material[{}].{key}", m.name),
+                        value,
+                        format!("elements linked by breakable pore springs need a {key} > 0; give one or set {at}.breakage = \"none\""),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(PoreSpringParams { c1, c2, breakage })
+}
+
 impl CaseFile {
     /// Build the model, laws, conditions, time step and stages; every rule checked here.
     pub fn prepare(&self) -> Result<Prepared> {
@@ -730,8 +811,16 @@ impl CaseFile {
                 laws.push(Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: es.kn, shear_ratio: es.shear_ratio, skin })));
             }
         }
+        if let Some(ps) = &self.laws.pore_springs {
+            if ps.enabled {
+                if self.links.is_none() {
+                    model.links = Links::build(&model.elements, gap_tolerance());
+                }
+                laws.push(Box::new(PoreSprings::new(&model, pore_spring_params(ps, &model)?)));
+            }
+        }
         if laws.is_empty() {
-            return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs)"));
+            return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs, laws.pore_springs)"));
         }
 
         let group_names: Vec<String> = model.groups.names.clone();

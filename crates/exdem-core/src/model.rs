@@ -117,6 +117,9 @@ pub struct Links {
     pub pairs: Vec<[u32; 2]>,
     /// Reference centre distance |X_j − X_i| (m).
     pub length: Vec<f64>,
+    /// Section (tributary width) w_ij (m): the face a link stands for, 2 r_i r_j/(r_i + r_j) · 2/√3,
+    /// which is the shared edge of the two power cells in a regular hexagonal packing.
+    pub section: Vec<f64>,
     pub state: Vec<LinkState>,
     /// How and when each broken link failed (mode 0 while not broken).
     pub failure_mode: Vec<u8>,
@@ -140,6 +143,13 @@ impl Links {
             .iter()
             .map(|&[i, j]| norm(sub(elements.reference[j as usize], elements.reference[i as usize])))
             .collect();
+        let section = pairs
+            .iter()
+            .map(|&[i, j]| {
+                let (ri, rj) = (elements.radius[i as usize], elements.radius[j as usize]);
+                4.0 * ri * rj / ((ri + rj) * 3f64.sqrt())
+            })
+            .collect();
         let mut count = vec![0u32; n + 1];
         for &[i, j] in &pairs {
             count[i as usize + 1] += 1;
@@ -162,7 +172,7 @@ impl Links {
         }
         let state = vec![LinkState::Intact; pairs.len()];
         let (failure_mode, failure_time) = (vec![0; pairs.len()], vec![f64::NAN; pairs.len()]);
-        Links { pairs, length, state, failure_mode, failure_time, offset, neighbour, link }
+        Links { pairs, length, section, state, failure_mode, failure_time, offset, neighbour, link }
     }
 
     pub fn len(&self) -> usize {
@@ -268,6 +278,7 @@ mod tests {
         assert_eq!(links.neighbours(1), &[0, 2]);
         assert_eq!(links.neighbours(0), &[1]);
         assert_eq!(links.length, vec![2.0, 2.0]);
+        assert!((links.section[0] - 2.0 / 3f64.sqrt()).abs() < 1e-15);
         assert!((links.mean_coordination(3) - 4.0 / 3.0).abs() < 1e-15);
     }
 }

@@ -3,6 +3,7 @@
 //! stiffness (for the critical time step). The integrator never knows which laws it runs.
 
 pub mod element_springs;
+pub mod pore_springs;
 
 use crate::geom::Vec2;
 use crate::model::{FailureMode, Model};
