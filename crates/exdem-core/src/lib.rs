@@ -18,6 +18,7 @@ pub mod packing;
 pub mod case;
 pub mod run;
 pub mod simulation;
+pub mod statics;
 pub mod verify;
 
 pub use error::{Error, Result};

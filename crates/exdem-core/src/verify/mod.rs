@@ -2,6 +2,7 @@
 //! much it differs. `exdem verify` runs them; `cargo test` runs them too (tests at the bottom).
 
 pub mod dem;
+pub mod pore;
 
 use crate::error::Result;
 
@@ -30,6 +31,7 @@ pub struct Case {
 pub fn registry() -> Vec<Case> {
     let mut cases = Vec::new();
     cases.extend(dem::cases());
+    cases.extend(pore::cases());
     cases
 }
 
