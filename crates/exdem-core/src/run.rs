@@ -132,6 +132,26 @@ fn write_final_state(sim: &Simulation, path: &Path) -> Result<()> {
     write_atomic(path, text.as_bytes()).map_err(|err| io(path, err))
 }
 
+/// One row per link: pair, state (0 intact, 1 damaged, 2 broken; damage as the laws report it),
+/// failure mode (0 none, 1 tension, 2 shear), failure time and current midpoint — the crack map.
+fn write_links(sim: &Simulation, path: &Path) -> Result<()> {
+    let links = &sim.model.links;
+    let e = &sim.model.elements;
+    let mut state: Vec<i32> = links.state.iter().map(|s| *s as i32).collect();
+    let lines = sim.lines();
+    for (p, (&kind, &s)) in lines.lines.iter().zip(lines.kind.iter().zip(&lines.state)) {
+        if let (0, Ok(k)) = (kind, links.pairs.binary_search(p)) {
+            state[k] = state[k].max(s);
+        }
+    }
+    let mut text = String::from("i,j,state,mode,time,x,z\n");
+    for (k, &[i, j]) in links.pairs.iter().enumerate() {
+        let (a, b) = (e.position[i as usize], e.position[j as usize]);
+        text.push_str(&format!("{i},{j},{},{},{},{},{}\n", state[k], links.failure_mode[k], links.failure_time[k], 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])));
+    }
+    write_atomic(path, text.as_bytes()).map_err(|err| io(path, err))
+}
+
 /// Run every stage of a prepared case, writing results into `opts.out_dir`.
 /// `interrupted` is polled now and then; when it returns true the run stops cleanly.
 pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
@@ -249,6 +269,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
         frame_out(&p.sim, &mut frame)?;
     }
     write_final_state(&p.sim, &out.join("elements_final.csv"))?;
+    write_links(&p.sim, &out.join("links_final.csv"))?;
     let message = failure.as_ref().map(|e| e.to_string());
     let value = summary(p, &stage_reports, &status, message, frame);
     write_summary(&value)?;

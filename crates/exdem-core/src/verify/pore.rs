@@ -19,6 +19,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "pore.rigid_rotation", run: rigid_rotation },
         Case { id: "pore.hex_constants", run: hex_constants_case },
         Case { id: "pore.bar_wave", run: bar_wave },
+        Case { id: "pore.brazilian", run: brazilian },
     ]
 }
 
@@ -364,8 +365,146 @@ fn bar_wave() -> Result<CaseResult> {
     ))
 }
 
+/// Brazilian disc: a hexagonal disc between two loading caps closing at constant speed.
+fn brazilian() -> Result<CaseResult> {
+    let (radius, r) = (0.25, 0.01);
+    let mat = material(2e10, 0.2, 2400.0);
+    let sides = 96;
+    let circle = Polygon {
+        vertices: (0..sides).map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / sides as f64;
+            [radius * a.cos(), radius * a.sin()]
+        }).collect(),
+    };
+    let discs = packing::lattice(&circle, Lattice::Hexagonal, r).expect("lattice");
+    let areas = packing::tributary_areas(&circle, &discs);
+    let mut model = Model::new(vec![mat.clone()]);
+    for (d, a) in discs.iter().zip(areas) {
+        model.elements.push([d.x, d.z], d.r, a, 0, 0, mat.density, 1.0);
+    }
+    // The lattice is not centred: take the disc's centre as the mean of the element centres.
+    let n = model.elements.len();
+    let centre = model.elements.reference.iter().fold([0.0; 2], |c, p| add(c, scale(*p, 1.0 / n as f64)));
+    model.links = Links::build(&model.elements, 0.01);
+    let top_z = model.elements.reference.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
+    let bottom_z = model.elements.reference.iter().map(|p| p[1]).fold(f64::MAX, f64::min);
+    // Loading caps: the top and bottom two rows within ±0.15 R of the vertical diameter (a ~ 17° arc).
+    let cap = |z0: f64| -> Vec<u32> {
+        (0..n as u32)
+            .filter(|&i| {
+                let p = model.elements.reference[i as usize];
+                (p[1] - z0).abs() < 2.0 * r && (p[0] - centre[0]).abs() < 0.15 * radius
+            })
+            .collect()
+    };
+    let (top, bottom) = (cap(top_z), cap(bottom_z));
+    let speed = 0.02;
+    let bc = |g: &str, elements: Vec<u32>, v: f64| BoundaryCondition {
+        group: g.into(),
+        elements,
+        dofs: dof::X | dof::Z | dof::ROT,
+        prescription: Prescription::Velocity(TimeFunction::Constant(v)),
+    };
+    let laws: Vec<Box<dyn Interaction>> = vec![
+        Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: None, shear_ratio: 0.25, skin: 0.5 * r })),
+        Box::new(pore(&model, 0.8, 0.38, Breakage::Brittle)),
+    ];
+    let mut sim = Simulation::new(model, laws, vec![bc("top", top.clone(), -speed), bc("bottom", bottom, speed)], [0.0, 0.0], 1.0)?;
+    let crit = sim.critical_step();
+    sim.dt = 0.5 * crit.dt_critical;
+    // Mass-proportional damping of about 10 % in the disc's lowest modes (ω ≈ c/R) keeps the
+    // loading quasi-static.
+    sim.damping.mass_proportional = 0.2 * (mat.youngs_modulus / mat.density).sqrt() / radius;
+    let (mut displacement, mut load, mut cracks) = (vec![], vec![], vec![]);
+    let mut peak: f64 = 0.0;
+    let steps = (4e-3 / sim.dt) as u64;
+    for step in 0..steps {
+        sim.step()?;
+        let force: f64 = top.iter().map(|&i| sim.forces.translation[i as usize][1]).sum();
+        peak = peak.max(force);
+        if step % 10 == 0 {
+            displacement.push(2.0 * speed * sim.time);
+            load.push(force);
+            cracks.push((sim.broken[0] + sim.broken[1]) as f64);
+        }
+        // Stop well after the split: the load has fallen below a third of its peak.
+        if peak > 0.0 && force < 0.3 * peak && sim.broken[0] > 20 {
+            break;
+        }
+    }
+    let sigma_macro = 2.0 * peak / (std::f64::consts::PI * 2.0 * radius * sim.model.depth);
+    let links = &sim.model.links;
+    let e = &sim.model.elements;
+    let (mut bx, mut bz, mut mode, mut when) = (vec![], vec![], vec![], vec![]);
+    for (k, &[i, j]) in links.pairs.iter().enumerate() {
+        if links.state[k] == crate::model::LinkState::Broken {
+            let mid = scale(add(e.reference[i as usize], e.reference[j as usize]), 0.5);
+            bx.push(mid[0] - centre[0]);
+            bz.push(mid[1] - centre[1]);
+            mode.push(links.failure_mode[k] as f64);
+            when.push(links.failure_time[k]);
+        }
+    }
+    // Split pattern: share of the tension cracks within the band |x| < R/2 about the loaded diameter.
+    let tension: Vec<usize> = (0..bx.len()).filter(|&k| mode[k] == 1.0).collect();
+    let central = tension.iter().filter(|&&k| bx[k].abs() < 0.5 * radius).count() as f64 / tension.len().max(1) as f64;
+    Ok(result(
+        "pore.brazilian",
+        "macroscopic tensile strength 2P/(πD) of a brittle Brazilian disc (R = 0.25 m, 567 elements) over the link tensile strength σ_t (reported; the case checks that the disc splits along the loaded diameter: ≥ 75 % of the tension cracks within |x| < R/2; error = shortfall of that share)",
+        "split test: σ_t,macro = 2 P_peak / (π D l)",
+        mat.tensile_strength,
+        sigma_macro,
+        if central >= 0.75 { 0.0 } else { 0.75 - central },
+        0.0,
+        vec![
+            ("displacement".into(), displacement),
+            ("load".into(), load),
+            ("cracks".into(), cracks),
+            ("crack_x".into(), bx),
+            ("crack_z".into(), bz),
+            ("crack_mode".into(), mode),
+            ("crack_time".into(), when),
+            ("central_share".into(), vec![central]),
+            ("element_x".into(), e.reference.iter().map(|p| p[0] - centre[0]).collect()),
+            ("element_z".into(), e.reference.iter().map(|p| p[1] - centre[1]).collect()),
+            ("radius".into(), vec![r]),
+        ],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    /// A link that broke leaves the pair exactly as if it had never been linked: same motion, bit for bit.
+    #[test]
+    fn a_broken_pair_behaves_like_a_pair_never_linked() {
+        let r = 0.05;
+        let base = hex_block(material(2e10, 0.2, 2400.0), 5, 5, r);
+        let cut = 7;
+        let mut broken = base.clone();
+        broken.links.break_link(cut, crate::model::FailureMode::Tension, 0.0);
+        let mut never = base.clone();
+        let pairs: Vec<[u32; 2]> = base.links.pairs.iter().enumerate().filter(|(k, _)| *k != cut).map(|(_, p)| *p).collect();
+        never.links = Links::from_pairs(&never.elements, pairs);
+        let run = |model: Model| {
+            let laws: Vec<Box<dyn Interaction>> = vec![
+                Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: None, shear_ratio: 0.25, skin: 0.5 * r })),
+                Box::new(pore(&model, 0.8, 0.4, Breakage::None)),
+            ];
+            let mut sim = Simulation::new(model, laws, vec![], [0.0, -9.81], 2e-7).unwrap();
+            for (i, v) in sim.model.elements.velocity.iter_mut().enumerate() {
+                *v = [0.3 * ((i * 7) % 5) as f64 - 0.6, 0.2 * ((i * 3) % 4) as f64 - 0.3];
+            }
+            sim.run(3000).unwrap();
+            (sim.model.elements.position.clone(), sim.model.elements.rotation.clone())
+        };
+        let (a, b) = (run(broken), run(never));
+        assert_eq!(a, b);
+        // And the link mattered: with it intact the motion differs.
+        assert_ne!(run(base).0, a.0);
+    }
+
     fn check(id: &str) {
         let case = super::super::registry().into_iter().find(|c| c.id == id).unwrap();
         let r = (case.run)().unwrap();
@@ -383,6 +522,10 @@ mod tests {
     #[test]
     fn pore_hex_constants() {
         check("pore.hex_constants");
+    }
+    #[test]
+    fn pore_brazilian() {
+        check("pore.brazilian");
     }
     #[test]
     fn pore_bar_wave() {
