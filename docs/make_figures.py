@@ -90,6 +90,86 @@ def _(r, ax):
     ax.legend()
 
 
+@plot("pore.two_disc")
+def _(r, ax):
+    s = r["series"]
+    th = np.radians(s["theta"])
+    ax.plot(s["theta"], np.cos(th), "k-", label="eq. 8: cos θ")
+    ax.plot(s["theta"], np.sin(th), "k--", label="eq. 8: sin θ")
+    ax.plot(s["theta"][::5], s["p_over_c1E"][::5], "o", label="Δp / (c1 E Δu)")
+    ax.plot(s["theta"][::5], s["q_over_c2G"][::5], "s", label="Δq / (c2 G Δu)")
+    ax.set_xlabel("link angle θ (°)")
+    ax.set_ylabel("normalised force")
+    ax.set_title(f"Two-disc check: worst error {r['error']:.1e}")
+    ax.legend()
+
+
+@plot("pore.rigid_rotation")
+def _(r, ax):
+    s = r["series"]
+    ax.semilogy(s["angle"], np.maximum(s["force_ratio"], 1e-18), "o-", ms=3)
+    ax.axhline(r["tolerance"], color="r", ls=":", label="1e-9 of the working force")
+    ax.set_xlabel("rotation of the block (°)")
+    ax.set_ylabel("largest force / working force")
+    ax.set_title(f"Rigid rotation of an intact block: max {r['measured']:.1e}, {int(s['broken'][0])} links broken")
+    ax.legend()
+
+
+@plot("pore.hex_constants")
+def _(r, ax):
+    s = r["series"]
+    g_over_e = s["G_over_E"][0]
+    ratio = np.linspace(0, 8, 300)
+    kappa = ratio * g_over_e
+    ax.plot(ratio, (1 - kappa) / (3 + kappa), "k-", label="plane stress (1−κ)/(3+κ)")
+    ax.plot(ratio, (1 - kappa) / 4, "k--", label="plane strain (1−κ)/4")
+    ax.axhline(1 / 3, color="0.6", lw=0.8)
+    ax.axhline(1 / 4, color="0.6", lw=0.8, ls="--")
+    nu = s["nu_stress"]
+    ax.plot(s["c2_over_c1"], nu, "o", label="measured (plane stress)")
+    ax.plot(s["c2_over_c1"], nu / (1 + nu), "s", label="measured (plane strain)")
+    ax.fill_between(ratio, 0.3, 0.45, color="tab:brown", alpha=0.15, label="soils, ν ≈ 0.3–0.45 (out of reach)")
+    ax.set_xlabel("c2 / c1  (κ = k_t/k_n = (c2/c1)·G/E, here G/E = 1/2.4)")
+    ax.set_ylabel("Poisson's ratio ν")
+    ax.set_ylim(-0.6, 0.5)
+    ax.set_title(f"Hexagonal pore-spring assembly: worst error {r['error']:.1e}")
+    ax.legend(fontsize=8)
+
+
+@plot("pore.bar_wave")
+def _(r, ax):
+    s = r["series"]
+    t = s["time"] * 1e3
+    ax.plot(t, s["v_station1"] * 1e3, label=f"x = {s['stations_x'][0]:.0f} m")
+    ax.plot(t, s["v_station2"] * 1e3, label=f"x = {s['stations_x'][1]:.0f} m")
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("particle velocity (mm/s)")
+    ax.set_title(f"1-row bar: pulse speed {r['measured']:.1f} m/s vs lattice {r['reference']:.1f} m/s ({r['error']:.1e})")
+    ax.legend()
+
+
+@plot("pore.brazilian")
+def _(r, ax):
+    s = r["series"]
+    ax.figure.set_size_inches(9, 4.2)
+    ax.plot(s["displacement"] * 1e3, s["load"] / 1e3, label="load P")
+    ax.set_xlabel("platen closure (mm)")
+    ax.set_ylabel("load P (kN per m depth)")
+    twin = ax.twinx()
+    twin.plot(s["displacement"] * 1e3, s["cracks"], "r", lw=1, label="broken links")
+    twin.set_ylabel("broken links", color="r")
+    ax.set_title(f"σ_t,macro = 2P/πD = {r['measured'] / 1e6:.2f} MPa, link σ_t = {r['reference'] / 1e6:.2f} MPa")
+    ax.set_xlim(0, 1.9 * s["displacement"].max() * 1e3)
+    inset = ax.inset_axes([0.52, 0.02, 0.47, 0.96])
+    inset.plot(s["element_x"], s["element_z"], ".", color="0.75", ms=2)
+    m = s["crack_mode"]
+    inset.plot(s["crack_x"][m == 1], s["crack_z"][m == 1], ".", color="tab:red", ms=3, label="tension")
+    inset.plot(s["crack_x"][m == 2], s["crack_z"][m == 2], ".", color="tab:blue", ms=3, label="shear")
+    inset.set_aspect("equal")
+    inset.set_axis_off()
+    inset.legend(fontsize=7, loc="lower right")
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:
