@@ -268,6 +268,7 @@ fn critical_dt() -> Result<CaseResult> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use super::super::check;
 
     #[test]
     fn restitution_closed_form_limits() {
@@ -277,11 +278,6 @@ mod tests {
         assert!(restitution_closed_form(z) > (-PI * z / (1.0 - z * z).sqrt()).exp());
     }
 
-    fn check(id: &str) {
-        let case = super::super::registry().into_iter().find(|c| c.id == id).unwrap();
-        let r = (case.run)().unwrap();
-        assert!(r.passed, "{id}: measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measured, r.reference, r.error, r.tolerance);
-    }
 
     #[test]
     fn dem_collision_energy() {

@@ -53,6 +53,14 @@ pub(crate) fn relative(measured: f64, reference: f64) -> f64 {
     (measured - reference).abs() / reference.abs()
 }
 
+/// Run one registered case and fail with its numbers if it does not pass (for the cargo tests).
+#[cfg(test)]
+pub(crate) fn check(id: &str) {
+    let case = registry().into_iter().find(|c| c.id == id).unwrap();
+    let r = (case.run)().unwrap();
+    assert!(r.passed, "{id}: measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measured, r.reference, r.error, r.tolerance);
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -475,6 +475,7 @@ fn brazilian() -> Result<CaseResult> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use super::super::check;
 
     /// A link that broke leaves the pair exactly as if it had never been linked: same motion, bit for bit.
     #[test]
@@ -505,11 +506,6 @@ mod tests {
         assert_ne!(run(base).0, a.0);
     }
 
-    fn check(id: &str) {
-        let case = super::super::registry().into_iter().find(|c| c.id == id).unwrap();
-        let r = (case.run)().unwrap();
-        assert!(r.passed, "{id}: measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measured, r.reference, r.error, r.tolerance);
-    }
 
     #[test]
     fn pore_two_disc() {
