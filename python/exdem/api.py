@@ -14,6 +14,12 @@ Interaction laws (selected in the case's ``[laws]`` table):
     (μ = tan φ of the weaker material, ``k_s = shear_ratio · k_n``). Moments ``M_i = r_i f_t``.
     Walls are segments of infinite mass.
 
+``pore_springs`` — Meguro–Hakuno pore springs between linked elements (``[links]``), in
+    tension and compression, in parallel with the element springs: ``k_n = c1 E l``,
+    ``k_t = c2 G l`` (c1, c2 calibrated from E and ν by default), objective opening
+    ``δ = |x_j − x_i| − L0`` and slip ``s = L0 β − a_i ω_i − a_j ω_j``; brittle or softening
+    breakage in tension (σ_t w l) and Mohr–Coulomb shear. See docs/theory.md.
+
 Integration: leapfrog (velocity-Verlet form), ``dt = safety · 2/ω_max`` with ω_max from power
 iteration on the assembled M⁻¹K. Units: SI throughout (m, s, kg, N, Pa); forces and energies are
 per metre of model depth.
@@ -34,7 +40,8 @@ def run(case: str | Path | Mapping[str, Any], out: str | Path, progress: bool = 
     """Run every stage of ``case`` and write results into ``out``; returns the summary dict.
 
     Writes ``elements.pvd`` + ``vtk/frame_*.vtp`` (ParaView), ``energy.csv``,
-    ``sensor_<name>.csv``, ``elements_final.csv`` and ``summary.json``.
+    ``sensor_<name>.csv``, ``elements_final.csv``, ``links_final.csv`` (crack map data, see
+    :func:`exdem.plots.crack_map`) and ``summary.json``.
     """
     text, fmt = load_case(case)
     Path(out).mkdir(parents=True, exist_ok=True)
