@@ -170,6 +170,28 @@ def _(r, ax):
     inset.legend(fontsize=7, loc="lower right")
 
 
+def _rows_error(r, ax, what):
+    s = r["series"]
+    ax.plot(s["rows"], s["error"] * 100, "o-")
+    ax.axhline(r["tolerance"] * 100, color="r", ls=":", label="5 % target")
+    ax.set_xlabel("element rows across the depth")
+    ax.set_ylabel(f"{what} error vs Timoshenko (%)")
+    ax.set_ylim(0, None)
+    ax.legend()
+
+
+@plot("pore.cantilever_deflection")
+def _(r, ax):
+    _rows_error(r, ax, "tip deflection")
+    ax.set_title(f"Cantilever L/h = 10: 12 rows {r['error'] * 100:.1f} % (δ = {r['measured'] * 1e3:.4f} mm)")
+
+
+@plot("pore.cantilever_frequency")
+def _(r, ax):
+    _rows_error(r, ax, "first frequency")
+    ax.set_title(f"Cantilever L/h = 10: 12 rows {r['error'] * 100:.1f} % (f = {r['measured']:.3f} Hz vs {r['reference']:.3f} Hz)")
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:

@@ -12,6 +12,7 @@ pub mod error;
 pub mod geom;
 pub mod laws;
 pub mod material;
+pub mod members;
 pub mod model;
 pub mod output;
 pub mod packing;

@@ -2,6 +2,7 @@
 //! much it differs. `exdem verify` runs them; `cargo test` runs them too (tests at the bottom).
 
 pub mod dem;
+pub mod members;
 pub mod pore;
 
 use crate::error::Result;
@@ -32,6 +33,7 @@ pub fn registry() -> Vec<Case> {
     let mut cases = Vec::new();
     cases.extend(dem::cases());
     cases.extend(pore::cases());
+    cases.extend(members::cases());
     cases
 }
 

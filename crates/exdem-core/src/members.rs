@@ -1,0 +1,187 @@
+//! Structural members (beams, columns, frames) as multi-row strips of elements along a centreline
+//! polyline, for the pore-spring law.
+//!
+//! Bending stiffness comes from the section having several element rows (the outer rows carry the
+//! bending stress through the pore springs), not from an extra rotational spring: a multi-row
+//! strip is the same continuum as any other region (it cracks, its links break, it becomes
+//! debris), and shear deformation comes out of the same springs, so the member behaves as a
+//! Timoshenko beam without a separate calibration of a moment spring and its failure law.
+//!
+//! A straight piece of length L, depth h and n rows is a hexagonal strip: rows at h/n apart
+//! across the axis, elements 2r' apart along it (r' = L/2M with M = round(L/2r), r = h/(n√3)),
+//! odd rows offset by r'. Even rows start and end on the piece's end lines, so supports and joints
+//! sit at the centreline points. The disc radius is min(r, r'); each element's tributary area is
+//! 2r'·h/n (half of it for the end elements of even rows), so the strip's mass is ρ L h l.
+//! Where pieces meet (polyline corners, or members sharing a point) the elements of the later
+//! piece that fall inside an earlier piece's strip are dropped, and the links made by
+//! `[links] gap_tolerance` tie the two lattices together: a rigid joint.
+
+use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
+use crate::packing::Disc;
+
+/// The geometry of one member.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Member {
+    pub name: String,
+    pub points: Vec<Vec2>,
+    pub depth: f64,
+    pub rows: usize,
+}
+
+/// Elements of a member: discs with their tributary areas, and the faces at both ends.
+#[derive(Clone, Debug, Default)]
+pub struct BuiltMember {
+    pub discs: Vec<Disc>,
+    pub areas: Vec<f64>,
+    /// Indices (into `discs`) of the elements on the start and end lines of the centreline.
+    pub start_face: Vec<usize>,
+    pub end_face: Vec<usize>,
+    /// The element of each end face nearest the centreline point (a pinned support).
+    pub start_centre: usize,
+    pub end_centre: usize,
+}
+
+/// What earlier pieces occupy: their strips and their elements, for joints.
+#[derive(Clone, Debug, Default)]
+pub struct Layout {
+    footprints: Vec<Footprint>,
+    discs: Vec<Disc>,
+}
+
+impl Layout {
+    /// Whether an element at p of radius r would fall inside or overlap an earlier piece.
+    fn taken(&self, upto: usize, p: Vec2, r: f64) -> bool {
+        self.footprints[..upto].iter().any(|f| f.holds(p))
+            || self.discs.iter().any(|d| (d.x - p[0]).hypot(d.z - p[1]) < d.r + r - 1e-9 * r)
+    }
+}
+
+/// The rectangle of one straight piece.
+#[derive(Clone, Copy, Debug)]
+struct Footprint {
+    a: Vec2,
+    axis: Vec2,
+    length: f64,
+    half_depth: f64,
+    /// Half the along-axis spacing: the strip's elements reach this far past its end lines.
+    reach: f64,
+}
+
+impl Footprint {
+    fn holds(&self, p: Vec2) -> bool {
+        let d = sub(p, self.a);
+        let (s, q) = (dot(d, self.axis), dot(d, perp(self.axis)));
+        s > -self.reach && s < self.length + self.reach && q.abs() < self.half_depth
+    }
+}
+
+impl Member {
+    /// Check the geometry; the message starts with the key it concerns.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.points.len() < 2 {
+            return Err(format!("points = {} points: a member needs at least two", self.points.len()));
+        }
+        if !(self.depth.is_finite() && self.depth > 0.0) {
+            return Err(format!("depth = {}: must be a finite number > 0", self.depth));
+        }
+        if self.rows < 2 {
+            return Err(format!("rows = {}: bending needs at least two element rows", self.rows));
+        }
+        let r = self.depth / (self.rows as f64 * 3f64.sqrt());
+        for (k, w) in self.points.windows(2).enumerate() {
+            if !(w[0][0].is_finite() && w[0][1].is_finite() && w[1][0].is_finite() && w[1][1].is_finite()) {
+                return Err(format!("points = point {k}: coordinates must be finite"));
+            }
+            let length = norm(sub(w[1], w[0]));
+            if length < 2.0 * r {
+                return Err(format!("points = segment {k} of {length} m: shorter than two element spacings ({:.4} m)", 2.0 * r));
+            }
+        }
+        Ok(())
+    }
+
+    /// Elements of this member, leaving out those inside or overlapping earlier pieces
+    /// (`layout`); adds this member's pieces to `layout`.
+    pub fn build(&self, layout: &mut Layout) -> BuiltMember {
+        let n = self.rows;
+        let row_spacing = self.depth / n as f64;
+        let r = row_spacing / 3f64.sqrt();
+        let mut out = BuiltMember::default();
+        let last_piece = self.points.len() - 2;
+        for (k, w) in self.points.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            let length = norm(sub(b, a));
+            let axis = scale(sub(b, a), 1.0 / length);
+            let across = perp(axis);
+            let spans = (length / (2.0 * r)).round().max(1.0) as usize;
+            let step = length / spans as f64;
+            let radius = r.min(0.5 * step);
+            let (earlier, placed) = (layout.footprints.len(), out.discs.len());
+            for row in 0..n {
+                let q = -0.5 * self.depth + (row as f64 + 0.5) * row_spacing;
+                let (first, count) = if row % 2 == 0 { (0.0, spans + 1) } else { (0.5 * step, spans) };
+                for m in 0..count {
+                    let s = first + step * m as f64;
+                    let p = add(a, add(scale(axis, s), scale(across, q)));
+                    if layout.taken(earlier, p, radius) {
+                        continue;
+                    }
+                    let on_end = row % 2 == 0 && (m == 0 || m == spans);
+                    out.areas.push(if on_end { 0.5 } else { 1.0 } * step * row_spacing);
+                    out.discs.push(Disc { x: p[0], z: p[1], r: radius });
+                    if on_end && m == 0 && k == 0 {
+                        out.start_face.push(out.discs.len() - 1);
+                    }
+                    if on_end && m == spans && k == last_piece {
+                        out.end_face.push(out.discs.len() - 1);
+                    }
+                }
+            }
+            layout.footprints.push(Footprint { a, axis, length, half_depth: 0.5 * self.depth, reach: 0.5 * step });
+            layout.discs.extend_from_slice(&out.discs[placed..]);
+        }
+        let nearest = |face: &[usize], p: Vec2| {
+            face.iter().copied().min_by(|&i, &j| {
+                let d = |k: usize| norm(sub([out.discs[k].x, out.discs[k].z], p));
+                d(i).total_cmp(&d(j))
+            })
+        };
+        out.start_centre = nearest(&out.start_face, self.points[0]).unwrap_or(usize::MAX);
+        out.end_centre = nearest(&out.end_face, *self.points.last().unwrap()).unwrap_or(usize::MAX);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_straight_member_has_the_strip_mass_and_end_faces_on_the_end_lines() {
+        let m = Member { name: "beam".into(), points: vec![[0.0, 0.0], [10.0, 0.0]], depth: 1.0, rows: 4 };
+        m.validate().unwrap();
+        let b = m.build(&mut Layout::default());
+        let area: f64 = b.areas.iter().sum();
+        assert!((area - 10.0).abs() < 1e-12, "area {area}");
+        assert_eq!(b.start_face.len(), 2);
+        assert!(b.start_face.iter().all(|&i| b.discs[i].x.abs() < 1e-12));
+        assert!(b.end_face.iter().all(|&i| (b.discs[i].x - 10.0).abs() < 1e-12));
+        let zs: Vec<f64> = b.start_face.iter().map(|&i| b.discs[i].z).collect();
+        assert!((zs[0] + 0.375).abs() < 1e-12 && (zs[1] - 0.125).abs() < 1e-12, "{zs:?}");
+    }
+
+    #[test]
+    fn members_meeting_at_a_corner_do_not_overlap() {
+        let column = Member { name: "c".into(), points: vec![[0.0, 0.0], [0.0, 4.0]], depth: 0.5, rows: 4 };
+        let beam = Member { name: "b".into(), points: vec![[0.0, 4.0], [6.0, 4.0]], depth: 0.5, rows: 4 };
+        let mut layout = Layout::default();
+        let (c, b) = (column.build(&mut layout), beam.build(&mut layout));
+        for p in &b.discs {
+            for q in &c.discs {
+                let d = (p.x - q.x).hypot(p.z - q.z);
+                assert!(d >= p.r + q.r - 1e-9, "overlap {d} < {} at ({}, {})", p.r + q.r, p.x, p.z);
+            }
+        }
+        assert!(Member { rows: 1, ..beam.clone() }.validate().unwrap_err().starts_with("rows"));
+    }
+}
