@@ -12,6 +12,7 @@ use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
 use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants, PoreSpringParams, PoreSprings};
 use crate::laws::Interaction;
 use crate::material::{Material, Plane};
+use crate::members::{Layout, Member};
 use crate::model::{dof, Links, Model};
 use crate::packing::{self, Disc, Lattice, Polygon, RadiusDistribution, RandomSpec};
 use crate::simulation::{CriticalStep, Damping, Simulation};
@@ -24,7 +25,10 @@ pub struct CaseFile {
     #[serde(default)]
     pub model: ModelSpec,
     pub material: Vec<MaterialSpec>,
+    #[serde(default)]
     pub region: Vec<RegionSpec>,
+    #[serde(default)]
+    pub member: Vec<MemberSpec>,
     #[serde(default)]
     pub wall: Vec<WallSpec>,
     #[serde(default)]
@@ -153,6 +157,20 @@ pub struct RegionSpec {
 
 fn overlap_tolerance() -> f64 {
     1e-3
+}
+
+/// A structural member: a multi-row strip of elements along a centreline polyline (members.rs).
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MemberSpec {
+    pub name: String,
+    pub material: String,
+    /// Centreline [[x, z], ...], at least two points.
+    pub points: Vec<[f64; 2]>,
+    /// Section depth (m).
+    pub depth: f64,
+    /// Element rows across the depth (≥ 2).
+    pub rows: usize,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -651,6 +669,41 @@ fn prescription(at: &str, b: &BcSpec) -> Result<Prescription> {
     })
 }
 
+/// Elements of the `[[member]]` tables, joined where they meet, with groups `<name>` (all),
+/// `<name>.start`, `<name>.end` (the end faces: a fixed support) and `<name>.start_centre`,
+/// `<name>.end_centre` (the face element on the centreline point: a pinned support); an end that
+/// lies in an earlier member is a joint and gets no groups.
+fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, material_names: &[&str]) -> Result<()> {
+    unique("member", specs.iter().map(|m| m.name.as_str()))?;
+    let mut layout = Layout::default();
+    for (k, spec) in specs.iter().enumerate() {
+        let at = format!("member[{}]", spec.name);
+        let mat = lookup(format!("{at}.material"), &spec.material, material_names)?;
+        let member = Member { name: spec.name.clone(), points: spec.points.clone(), depth: spec.depth, rows: spec.rows };
+        member.validate().map_err(|m| {
+            let (key, rest) = m.split_once(" = ").unwrap_or(("points", &m));
+            let (value, rule) = rest.split_once(": ").unwrap_or((rest, ""));
+            Error::input(format!("{at}.{key}"), value, rule.to_string())
+        })?;
+        let built = member.build(&mut layout);
+        let base = model.elements.len() as u32;
+        let rho = model.materials[mat].density;
+        for (d, a) in built.discs.iter().zip(&built.areas) {
+            model.elements.push([d.x, d.z], d.r, *a, mat as u32, (first_region + k) as u32, rho, model.depth);
+        }
+        let ids = |set: &[usize]| set.iter().map(|&i| base + i as u32).collect::<Vec<u32>>();
+        model.groups.add(&spec.name, (base..model.elements.len() as u32).collect())?;
+        // An end inside an earlier member is a joint: its face was dropped and it has no groups.
+        for (end, face, centre) in [("start", &built.start_face, built.start_centre), ("end", &built.end_face, built.end_centre)] {
+            if !face.is_empty() {
+                model.groups.add(&format!("{}.{end}", spec.name), ids(face))?;
+                model.groups.add(&format!("{}.{end}_centre", spec.name), ids(&[centre]))?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// c1, c2 per material (given, or calibrated to the material's E and ν) and the breakage mode.
 fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model) -> Result<PoreSpringParams> {
     let at = "laws.pore_springs";
@@ -736,8 +789,8 @@ impl CaseFile {
             PlaneSpec::Stress => Plane::Stress,
         };
 
-        if self.region.is_empty() {
-            return Err(Error::input("region", "[]", "define at least one [[region]] of elements"));
+        if self.region.is_empty() && self.member.is_empty() {
+            return Err(Error::input("region", "[]", "define at least one [[region]] or [[member]] of elements"));
         }
         unique("region", self.region.iter().map(|r| r.name.as_str()))?;
         let region_names: Vec<&str> = self.region.iter().map(|r| r.name.as_str()).collect();
@@ -769,6 +822,7 @@ impl CaseFile {
             let members = (0..model.elements.len() as u32).filter(|&i| model.elements.region[i as usize] == k as u32).collect();
             model.groups.add(&r.name, members)?;
         }
+        add_members(&self.member, &mut model, self.region.len(), &material_names)?;
 
         unique("wall", self.wall.iter().map(|w| w.name.as_str()))?;
         for w in &self.wall {
@@ -1003,5 +1057,79 @@ duration = 0.01
             assert!(msg.starts_with(field), "{field}: {msg}");
             assert_eq!(msg.lines().count(), 1, "{msg}");
         }
+    }
+}
+
+#[cfg(test)]
+mod member_tests {
+    use super::*;
+
+    const FRAME: &str = r#"
+[model]
+plane = "stress"
+[[material]]
+name = "concrete"
+E = 2.5e10
+nu = 0.2
+rho = 2400
+friction_angle = 35
+cohesion = 6e6
+tensile_strength = 3e6
+[[member]]
+name = "left"
+material = "concrete"
+points = [[0, 0], [0, 4.25]]
+depth = 0.5
+rows = 4
+[[member]]
+name = "right"
+material = "concrete"
+points = [[6, 0], [6, 4.25]]
+depth = 0.5
+rows = 4
+[[member]]
+name = "beam"
+material = "concrete"
+points = [[0, 4], [6, 4]]
+depth = 0.5
+rows = 4
+[links]
+gap_tolerance = 0.5
+[laws.pore_springs]
+[[bc]]
+group = "left.start"
+kind = "fixed"
+[[bc]]
+group = "right.start_centre"
+kind = "fixed"
+dofs = ["x", "z"]
+[[stage]]
+name = "s"
+steps = 1
+"#;
+
+    #[test]
+    fn a_portal_frame_builds_with_joined_members_and_support_groups() {
+        let p = CaseFile::from_toml(FRAME).unwrap().prepare().unwrap();
+        let m = &p.sim.model;
+        let beam = m.groups.get("beam").unwrap();
+        assert!(m.groups.get("beam.start").is_none() && m.groups.get("left.end").is_some());
+        assert_eq!(m.groups.get("right.start_centre").unwrap().len(), 1);
+        // The beam is linked to both columns.
+        for column in ["left", "right"] {
+            let col = m.groups.get(column).unwrap();
+            let joined = m.links.pairs.iter().filter(|[i, j]| (beam.contains(i) && col.contains(j)) || (beam.contains(j) && col.contains(i))).count();
+            assert!(joined >= 4, "{column}: {joined} links to the beam");
+        }
+        let area: f64 = m.elements.area.iter().sum();
+        assert!(area > 0.5 * (4.0 + 4.0 + 6.0) * 0.9 && area < 0.5 * (4.0 + 4.0 + 6.0) * 1.05, "area {area}");
+    }
+
+    #[test]
+    fn bad_member_input_names_the_field() {
+        let msg = CaseFile::from_toml(&FRAME.replacen("rows = 4", "rows = 1", 1)).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("member[left].rows"), "{msg}");
+        let msg = CaseFile::from_toml(&FRAME.replacen("points = [[0, 0], [0, 4.25]]", "points = [[0, 0]]", 1)).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("member[left].points"), "{msg}");
     }
 }

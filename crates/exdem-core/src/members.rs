@@ -12,9 +12,13 @@
 //! odd rows offset by r'. Even rows start and end on the piece's end lines, so supports and joints
 //! sit at the centreline points. The disc radius is min(r, r'); each element's tributary area is
 //! 2r'·h/n (half of it for the end elements of even rows), so the strip's mass is ρ L h l.
-//! Where pieces meet (polyline corners, or members sharing a point) the elements of the later
-//! piece that fall inside an earlier piece's strip are dropped, and the links made by
-//! `[links] gap_tolerance` tie the two lattices together: a rigid joint.
+//! Where pieces meet (polyline corners, or members sharing a point) a later piece whose end lies
+//! inside an earlier strip starts just beyond that strip's face, its elements that
+//! would still fall inside or overlap an earlier strip are dropped, and the links made by
+//! `[links] gap_tolerance` tie the two lattices together: a rigid joint. Run a column's
+//! centreline to the top face of the beam it carries so that the corner is filled; a
+//! `gap_tolerance` of 0.5 links the two lattices at the joint and still only first neighbours
+//! inside a strip (second neighbours are 0.73 (r_i + r_j) apart).
 
 use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::packing::Disc;
@@ -50,6 +54,16 @@ pub struct Layout {
 
 impl Layout {
     /// Whether an element at p of radius r would fall inside or overlap an earlier piece.
+    /// How far from `p` along `dir` (up to `limit`) the point leaves every earlier strip.
+    fn exit(&self, p: Vec2, dir: Vec2, limit: f64) -> f64 {
+        let h = limit / 400.0;
+        let mut t = 0.0;
+        while t < limit && self.footprints.iter().any(|f| f.holds(add(p, scale(dir, t)))) {
+            t += h;
+        }
+        t
+    }
+
     fn taken(&self, upto: usize, p: Vec2, r: f64) -> bool {
         self.footprints[..upto].iter().any(|f| f.holds(p))
             || self.discs.iter().any(|d| (d.x - p[0]).hypot(d.z - p[1]) < d.r + r - 1e-9 * r)
@@ -109,9 +123,16 @@ impl Member {
         let mut out = BuiltMember::default();
         let last_piece = self.points.len() - 2;
         for (k, w) in self.points.windows(2).enumerate() {
-            let (a, b) = (w[0], w[1]);
+            let (a0, b0) = (w[0], w[1]);
+            let axis = scale(sub(b0, a0), 1.0 / norm(sub(b0, a0)));
+            // An end inside an earlier strip is a joint: the strip starts where its first elements
+            // are one spacing 2r from that strip's outer row (which lies (√3/2) r inside its face),
+            // i.e. (2 − √3/2) r beyond the face, 1.15 r with a margin against overlap.
+            let half = 0.5 * norm(sub(b0, a0));
+            let (ta, tb) = (layout.exit(a0, axis, half), layout.exit(b0, scale(axis, -1.0), half));
+            let pad = |t: f64| if t > 0.0 { t + 1.15 * r } else { 0.0 };
+            let (a, b) = (add(a0, scale(axis, pad(ta))), sub(b0, scale(axis, pad(tb))));
             let length = norm(sub(b, a));
-            let axis = scale(sub(b, a), 1.0 / length);
             let across = perp(axis);
             let spans = (length / (2.0 * r)).round().max(1.0) as usize;
             let step = length / spans as f64;
@@ -129,10 +150,10 @@ impl Member {
                     let on_end = row % 2 == 0 && (m == 0 || m == spans);
                     out.areas.push(if on_end { 0.5 } else { 1.0 } * step * row_spacing);
                     out.discs.push(Disc { x: p[0], z: p[1], r: radius });
-                    if on_end && m == 0 && k == 0 {
+                    if on_end && m == 0 && k == 0 && ta == 0.0 {
                         out.start_face.push(out.discs.len() - 1);
                     }
-                    if on_end && m == spans && k == last_piece {
+                    if on_end && m == spans && k == last_piece && tb == 0.0 {
                         out.end_face.push(out.discs.len() - 1);
                     }
                 }
