@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::geom::Wall;
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
 use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants, PoreSpringParams, PoreSprings};
+use crate::laws::reinforcement::{BarSteel, Reinforcement};
 use crate::laws::Interaction;
 use crate::material::{Material, Plane};
 use crate::members::{Layout, Member};
@@ -171,6 +172,8 @@ pub struct MemberSpec {
     pub depth: f64,
     /// Element rows across the depth (≥ 2).
     pub rows: usize,
+    /// Area (m², in the model depth) of the reinforcing bars along each face; needs [laws.reinforcement].
+    pub bar_area: Option<f64>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -204,12 +207,32 @@ pub struct GroupSpec {
 pub struct LawsSpec {
     pub element_springs: Option<ElementSpringsSpec>,
     pub pore_springs: Option<PoreSpringsSpec>,
+    pub reinforcement: Option<ReinforcementSpec>,
 }
 
 impl Default for LawsSpec {
     fn default() -> Self {
-        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), pore_springs: None }
+        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), pore_springs: None, reinforcement: None }
     }
+}
+
+/// Steel of the reinforcing bars of `[[member]]`s with `bar_area`.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ReinforcementSpec {
+    #[serde(rename = "E", default = "steel_modulus")]
+    pub e: f64,
+    pub yield_stress: f64,
+    #[serde(default = "steel_hardening")]
+    pub hardening: f64,
+    pub rupture_strain: f64,
+}
+
+fn steel_modulus() -> f64 {
+    2e11
+}
+fn steel_hardening() -> f64 {
+    0.01
 }
 
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
@@ -673,9 +696,11 @@ fn prescription(at: &str, b: &BcSpec) -> Result<Prescription> {
 /// `<name>.start`, `<name>.end` (the end faces: a fixed support) and `<name>.start_centre`,
 /// `<name>.end_centre` (the face element on the centreline point: a pinned support); an end that
 /// lies in an earlier member is a joint and gets no groups.
-fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, material_names: &[&str]) -> Result<()> {
+/// Returns the reinforcing bars (element pair, bar area) of members with `bar_area`.
+fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, material_names: &[&str]) -> Result<Vec<([u32; 2], f64)>> {
     unique("member", specs.iter().map(|m| m.name.as_str()))?;
     let mut layout = Layout::default();
+    let mut bars = Vec::new();
     for (k, spec) in specs.iter().enumerate() {
         let at = format!("member[{}]", spec.name);
         let mat = lookup(format!("{at}.material"), &spec.material, material_names)?;
@@ -692,6 +717,10 @@ fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, mat
             model.elements.push([d.x, d.z], d.r, *a, mat as u32, (first_region + k) as u32, rho, model.depth);
         }
         let ids = |set: &[usize]| set.iter().map(|&i| base + i as u32).collect::<Vec<u32>>();
+        if let Some(area) = spec.bar_area {
+            let area = positive(format!("{at}.bar_area"), area)?;
+            bars.extend(built.bars.iter().map(|b| ([base + b[0] as u32, base + b[1] as u32], area)));
+        }
         model.groups.add(&spec.name, (base..model.elements.len() as u32).collect())?;
         // An end inside an earlier member is a joint: its face was dropped and it has no groups.
         for (end, face, centre) in [("start", &built.start_face, built.start_centre), ("end", &built.end_face, built.end_centre)] {
@@ -701,7 +730,7 @@ fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, mat
             }
         }
     }
-    Ok(())
+    Ok(bars)
 }
 
 /// c1, c2 per material (given, or calibrated to the material's E and ν) and the breakage mode.
@@ -822,7 +851,7 @@ impl CaseFile {
             let members = (0..model.elements.len() as u32).filter(|&i| model.elements.region[i as usize] == k as u32).collect();
             model.groups.add(&r.name, members)?;
         }
-        add_members(&self.member, &mut model, self.region.len(), &material_names)?;
+        let bars = add_members(&self.member, &mut model, self.region.len(), &material_names)?;
 
         unique("wall", self.wall.iter().map(|w| w.name.as_str()))?;
         for w in &self.wall {
@@ -872,6 +901,20 @@ impl CaseFile {
                 }
                 laws.push(Box::new(PoreSprings::new(&model, pore_spring_params(ps, &model)?)));
             }
+        }
+        match (&self.laws.reinforcement, bars.is_empty()) {
+            (Some(r), false) => {
+                let steel = BarSteel { youngs_modulus: r.e, yield_stress: r.yield_stress, hardening: r.hardening, rupture_strain: r.rupture_strain };
+                steel.validate().map_err(|m| {
+                    let (key, rest) = m.split_once(" = ").unwrap_or(("E", &m));
+                    let (value, rule) = rest.split_once(": ").unwrap_or((rest, ""));
+                    Error::input(format!("laws.reinforcement.{key}"), value, rule.to_string())
+                })?;
+                laws.push(Box::new(Reinforcement::new(&model, steel, bars)));
+            }
+            (None, false) => return Err(Error::input("laws.reinforcement", "(missing)", "members with bar_area need the bars' steel in [laws.reinforcement]")),
+            (Some(_), true) => return Err(Error::input("laws.reinforcement", "given", "no [[member]] has a bar_area: there are no bars")),
+            (None, true) => {}
         }
         if laws.is_empty() {
             return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs, laws.pore_springs)"));
@@ -1093,6 +1136,10 @@ material = "concrete"
 points = [[0, 4], [6, 4]]
 depth = 0.5
 rows = 4
+bar_area = 1e-3
+[laws.reinforcement]
+yield_stress = 4e8
+rupture_strain = 0.05
 [links]
 gap_tolerance = 0.5
 [laws.pore_springs]
@@ -1121,6 +1168,7 @@ steps = 1
             let joined = m.links.pairs.iter().filter(|[i, j]| (beam.contains(i) && col.contains(j)) || (beam.contains(j) && col.contains(i))).count();
             assert!(joined >= 4, "{column}: {joined} links to the beam");
         }
+        assert_eq!(p.sim.laws.iter().map(|l| l.name()).collect::<Vec<_>>(), ["pore_springs", "reinforcement"]);
         let area: f64 = m.elements.area.iter().sum();
         assert!(area > 0.5 * (4.0 + 4.0 + 6.0) * 0.9 && area < 0.5 * (4.0 + 4.0 + 6.0) * 1.05, "area {area}");
     }
@@ -1131,5 +1179,9 @@ steps = 1
         assert!(msg.starts_with("member[left].rows"), "{msg}");
         let msg = CaseFile::from_toml(&FRAME.replacen("points = [[0, 0], [0, 4.25]]", "points = [[0, 0]]", 1)).unwrap().prepare().err().unwrap().to_string();
         assert!(msg.starts_with("member[left].points"), "{msg}");
+        let msg = CaseFile::from_toml(&FRAME.replace("rupture_strain = 0.05", "rupture_strain = 0.001")).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("laws.reinforcement.rupture_strain"), "{msg}");
+        let msg = CaseFile::from_toml(&FRAME.replace("[laws.reinforcement]\nyield_stress = 4e8\nrupture_strain = 0.05\n", "")).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("laws.reinforcement"), "{msg}");
     }
 }

@@ -43,6 +43,8 @@ pub struct BuiltMember {
     /// The element of each end face nearest the centreline point (a pinned support).
     pub start_centre: usize,
     pub end_centre: usize,
+    /// Consecutive elements of the two outer rows of every piece: where reinforcing bars run.
+    pub bars: Vec<[usize; 2]>,
 }
 
 /// What earlier pieces occupy: their strips and their elements, for joints.
@@ -139,6 +141,8 @@ impl Member {
             let radius = r.min(0.5 * step);
             let (earlier, placed) = (layout.footprints.len(), out.discs.len());
             for row in 0..n {
+                let outer = row == 0 || row == n - 1;
+                let mut previous: Option<usize> = None;
                 let q = -0.5 * self.depth + (row as f64 + 0.5) * row_spacing;
                 let (first, count) = if row % 2 == 0 { (0.0, spans + 1) } else { (0.5 * step, spans) };
                 for m in 0..count {
@@ -150,6 +154,11 @@ impl Member {
                     let on_end = row % 2 == 0 && (m == 0 || m == spans);
                     out.areas.push(if on_end { 0.5 } else { 1.0 } * step * row_spacing);
                     out.discs.push(Disc { x: p[0], z: p[1], r: radius });
+                    let me = out.discs.len() - 1;
+                    if let (true, Some(before)) = (outer, previous) {
+                        out.bars.push([before, me]);
+                    }
+                    previous = Some(me);
                     if on_end && m == 0 && k == 0 && ta == 0.0 {
                         out.start_face.push(out.discs.len() - 1);
                     }
@@ -185,6 +194,9 @@ mod tests {
         let area: f64 = b.areas.iter().sum();
         assert!((area - 10.0).abs() < 1e-12, "area {area}");
         assert_eq!(b.start_face.len(), 2);
+        // Bars along both outer rows: one per spacing, each row one even and one odd row here.
+        let spans = (10.0f64 / (2.0 / (4.0 * 3f64.sqrt()))).round() as usize;
+        assert_eq!(b.bars.len(), spans + (spans - 1));
         assert!(b.start_face.iter().all(|&i| b.discs[i].x.abs() < 1e-12));
         assert!(b.end_face.iter().all(|&i| (b.discs[i].x - 10.0).abs() < 1e-12));
         let zs: Vec<f64> = b.start_face.iter().map(|&i| b.discs[i].z).collect();

@@ -4,6 +4,7 @@
 
 pub mod element_springs;
 pub mod pore_springs;
+pub mod reinforcement;
 
 use crate::geom::Vec2;
 use crate::model::{FailureMode, Model};

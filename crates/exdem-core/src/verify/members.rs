@@ -98,6 +98,21 @@ pub(crate) fn timoshenko_frequency(m: &Material, length: f64, depth: f64, elemen
     lambda.sqrt()
 }
 
+/// The first and last element of each row of a horizontal member (rows are the distinct z).
+fn row_ends(model: &Model) -> (Vec<usize>, Vec<usize>) {
+    let e = &model.elements;
+    let mut rows_z: Vec<f64> = e.reference.iter().map(|p| p[1]).collect();
+    rows_z.sort_by(f64::total_cmp);
+    rows_z.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let (mut first, mut last) = (Vec::new(), Vec::new());
+    for z in &rows_z {
+        let row: Vec<usize> = (0..e.len()).filter(|&i| (e.reference[i][1] - z).abs() < 1e-9).collect();
+        first.push(*row.iter().min_by(|&&a, &&b| e.reference[a][0].total_cmp(&e.reference[b][0])).unwrap());
+        last.push(*row.iter().max_by(|&&a, &&b| e.reference[a][0].total_cmp(&e.reference[b][0])).unwrap());
+    }
+    (first, last)
+}
+
 /// A horizontal cantilever of `rows` element rows: the first element of every row clamped.
 /// Returns the model, the law, the member and the effective span between the mean clamp line
 /// and the mean last element of the rows.
@@ -112,17 +127,8 @@ fn cantilever(rows: usize) -> (Model, Vec<Box<dyn Interaction>>, BuiltMember, Ve
     }
     model.links = Links::build(&model.elements, 0.05);
     let (c1, c2) = calibrate(&mat, ElasticConstants { youngs_modulus: mat.youngs_modulus, poisson_ratio: mat.poisson_ratio }, Plane::Stress).expect("reachable");
-    // Row ends: the first and last element of each row (rows are the distinct z).
+    let (first, last) = row_ends(&model);
     let e = &model.elements;
-    let mut rows_z: Vec<f64> = e.reference.iter().map(|p| p[1]).collect();
-    rows_z.sort_by(f64::total_cmp);
-    rows_z.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
-    let (mut first, mut last) = (Vec::new(), Vec::new());
-    for z in &rows_z {
-        let row: Vec<usize> = (0..e.len()).filter(|&i| (e.reference[i][1] - z).abs() < 1e-9).collect();
-        first.push(*row.iter().min_by(|&&a, &&b| e.reference[a][0].total_cmp(&e.reference[b][0])).unwrap());
-        last.push(*row.iter().max_by(|&&a, &&b| e.reference[a][0].total_cmp(&e.reference[b][0])).unwrap());
-    }
     let mean_x = |set: &[usize]| set.iter().map(|&i| e.reference[i][0]).sum::<f64>() / set.len() as f64;
     let span = mean_x(&last) - mean_x(&first);
     for &i in &first {
@@ -218,6 +224,81 @@ mod tests {
         // Converged in the element count for the stocky beam.
         let (a, b) = (timoshenko_frequency(&m, 10.0, 1.0, 200), timoshenko_frequency(&m, 10.0, 1.0, 400));
         assert!(relative(a, b) < 1e-5, "{a} vs {b}");
+    }
+
+    /// A reinforced member pulled apart: the concrete cracks first, the bars then carry (and
+    /// yield at) 2 A_s f_y, and the member separates only when the bars rupture.
+    #[test]
+    fn a_reinforced_member_cracks_yields_and_separates_only_at_bar_rupture() {
+        use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
+        use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
+        use crate::laws::reinforcement::{BarSteel, Reinforcement};
+        use crate::simulation::Simulation;
+        let mut mat = material(3e10, 0.2, 2400.0);
+        mat.tensile_strength = 3e6;
+        let member = Member { name: "tie".into(), points: vec![[0.0, 0.0], [2.0, 0.0]], depth: 0.5, rows: 4 };
+        let built = member.build(&mut Layout::default());
+        let mut model = Model::new(vec![mat.clone()]);
+        for (d, a) in built.discs.iter().zip(&built.areas) {
+            model.elements.push([d.x, d.z], d.r, *a, 0, 0, mat.density, 1.0);
+        }
+        model.links = Links::build(&model.elements, 0.05);
+        let bar_area = 2.5e-4;
+        let steel = BarSteel { youngs_modulus: 2e11, yield_stress: 4e8, hardening: 0.01, rupture_strain: 0.05 };
+        let bars: Vec<([u32; 2], f64)> = built.bars.iter().map(|b| ([b[0] as u32, b[1] as u32], bar_area)).collect();
+        let (c1, c2) = calibrate(&mat, ElasticConstants { youngs_modulus: mat.youngs_modulus, poisson_ratio: mat.poisson_ratio }, Plane::Strain).unwrap();
+        let laws: Vec<Box<dyn Interaction>> = vec![
+            Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: None, shear_ratio: 0.25, skin: 0.02 })),
+            Box::new(pore(&model, c1, c2, Breakage::Brittle)),
+            Box::new(Reinforcement::new(&model, steel, bars)),
+        ];
+        // Both ends hold every row, so that the bars of the offset outer row are anchored too.
+        let (first, last) = row_ends(&model);
+        let ids = |set: &[usize]| set.iter().map(|&i| i as u32).collect::<Vec<u32>>();
+        let end = ids(&last);
+        let conditions = vec![
+            BoundaryCondition { group: "start".into(), elements: ids(&first), dofs: dof::X | dof::Z | dof::ROT, prescription: Prescription::Fixed },
+            BoundaryCondition { group: "end".into(), elements: end.clone(), dofs: dof::X | dof::Z | dof::ROT, prescription: Prescription::Velocity(TimeFunction::Constant(0.2)) },
+        ];
+        let mut sim = Simulation::new(model, laws, conditions, [0.0, 0.0], 1.0).unwrap();
+        sim.dt = 0.3 * sim.critical_step().dt_critical;
+        // Local (non-viscous) damping: quasi-static without a drag on the part that moves away.
+        sim.damping.local = 0.7;
+        let yield_force = 2.0 * bar_area * steel.yield_stress;
+        let (mut peak_before_crack, mut min_cracked_before_rupture, mut after_rupture) = (0.0f64, f64::INFINITY, f64::INFINITY);
+        let mut ruptured_at = None;
+        for step in 0..200_000u64 {
+            sim.step().unwrap();
+            // Pull on the end face, tension positive.
+            let force: f64 = -end.iter().map(|&i| sim.forces.translation[i as usize][0]).sum::<f64>();
+            let cracked = sim.broken[0] + sim.broken[1] > 0;
+            let opening = 0.2 * sim.time;
+            if !cracked {
+                peak_before_crack = peak_before_crack.max(force);
+            } else if ruptured_at.is_none() && opening > 2e-3 && opening < 5e-3 {
+                min_cracked_before_rupture = min_cracked_before_rupture.min(force);
+            }
+            if ruptured_at.is_none() && force < 0.05 * yield_force && opening > 5e-3 {
+                ruptured_at = Some(opening);
+            }
+            if let Some(at) = ruptured_at {
+                if opening > at + 2e-3 {
+                    after_rupture = force.abs();
+                    break;
+                }
+            }
+            assert!(step < 199_999, "no separation");
+        }
+        // The concrete cracks above the steel's yield force, the bars then hold at least their
+        // yield force until they rupture, and the separated end piece carries nothing but its
+        // own ringing (its inertia under the prescribed motion).
+        assert!(peak_before_crack > yield_force, "cracking force {peak_before_crack} vs yield {yield_force}");
+        assert!(min_cracked_before_rupture > 0.95 * yield_force, "cracked, before rupture: {min_cracked_before_rupture}");
+        assert!(after_rupture < 1e-3 * yield_force, "after rupture: {after_rupture}");
+        // Rupture needs the bar strain 5 % over one bar spacing (2r'): an opening of ~7 mm.
+        let spacing = 2.0 / (2.0f64 / (2.0 * 0.5 / (4.0 * 3f64.sqrt()))).round();
+        let at = ruptured_at.unwrap();
+        assert!(at > 0.9 * steel.rupture_strain * spacing, "separated at an opening of {at} m");
     }
 
     #[test]
