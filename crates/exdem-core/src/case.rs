@@ -701,6 +701,8 @@ fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, mat
     unique("member", specs.iter().map(|m| m.name.as_str()))?;
     let mut layout = Layout::default();
     let mut bars = Vec::new();
+    // Layout indices count the member elements in build order, after the regions' elements.
+    let first = model.elements.len() as u32;
     for (k, spec) in specs.iter().enumerate() {
         let at = format!("member[{}]", spec.name);
         let mat = lookup(format!("{at}.material"), &spec.material, material_names)?;
@@ -719,7 +721,7 @@ fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, mat
         let ids = |set: &[usize]| set.iter().map(|&i| base + i as u32).collect::<Vec<u32>>();
         if let Some(area) = spec.bar_area {
             let area = positive(format!("{at}.bar_area"), area)?;
-            bars.extend(built.bars.iter().map(|b| ([base + b[0] as u32, base + b[1] as u32], area)));
+            bars.extend(built.bars.iter().map(|b| ([first + b[0] as u32, first + b[1] as u32], area)));
         }
         model.groups.add(&spec.name, (base..model.elements.len() as u32).collect())?;
         // An end inside an earlier member is a joint: its face was dropped and it has no groups.

@@ -43,7 +43,10 @@ pub struct BuiltMember {
     /// The element of each end face nearest the centreline point (a pinned support).
     pub start_centre: usize,
     pub end_centre: usize,
-    /// Consecutive elements of the two outer rows of every piece: where reinforcing bars run.
+    /// Where reinforcing bars run: consecutive elements of the two outer rows of every piece, and
+    /// from the end element of an outer row at a joint to the nearest element of the earlier
+    /// piece (the bar's anchorage through the joint). Indices count all elements built into the
+    /// same [`Layout`], in build order.
     pub bars: Vec<[usize; 2]>,
 }
 
@@ -64,6 +67,12 @@ impl Layout {
             t += h;
         }
         t
+    }
+
+    /// The earlier element nearest to p within `reach`, by its index in the layout.
+    fn anchor(&self, p: Vec2, reach: f64) -> Option<usize> {
+        let distance = |d: &Disc| (d.x - p[0]).hypot(d.z - p[1]);
+        (0..self.discs.len()).filter(|&k| distance(&self.discs[k]) < reach).min_by(|&a, &b| distance(&self.discs[a]).total_cmp(&distance(&self.discs[b])))
     }
 
     fn taken(&self, upto: usize, p: Vec2, r: f64) -> bool {
@@ -123,6 +132,7 @@ impl Member {
         let row_spacing = self.depth / n as f64;
         let r = row_spacing / 3f64.sqrt();
         let mut out = BuiltMember::default();
+        let origin = layout.discs.len();
         let last_piece = self.points.len() - 2;
         for (k, w) in self.points.windows(2).enumerate() {
             let (a0, b0) = (w[0], w[1]);
@@ -152,11 +162,18 @@ impl Member {
                         continue;
                     }
                     let on_end = row % 2 == 0 && (m == 0 || m == spans);
+                    let last_of_row = m + 1 == count;
                     out.areas.push(if on_end { 0.5 } else { 1.0 } * step * row_spacing);
                     out.discs.push(Disc { x: p[0], z: p[1], r: radius });
                     let me = out.discs.len() - 1;
                     if let (true, Some(before)) = (outer, previous) {
-                        out.bars.push([before, me]);
+                        out.bars.push([origin + before, origin + me]);
+                    }
+                    if outer && previous.is_none() && ta > 0.0 {
+                        out.bars.extend(layout.anchor(p, 4.0 * radius).map(|k| [k, origin + me]));
+                    }
+                    if outer && last_of_row && tb > 0.0 {
+                        out.bars.extend(layout.anchor(p, 4.0 * radius).map(|k| [k, origin + me]));
                     }
                     previous = Some(me);
                     if on_end && m == 0 && k == 0 && ta == 0.0 {
@@ -205,7 +222,7 @@ mod tests {
 
     #[test]
     fn members_meeting_at_a_corner_do_not_overlap() {
-        let column = Member { name: "c".into(), points: vec![[0.0, 0.0], [0.0, 4.0]], depth: 0.5, rows: 4 };
+        let column = Member { name: "c".into(), points: vec![[0.0, 0.0], [0.0, 4.25]], depth: 0.5, rows: 4 };
         let beam = Member { name: "b".into(), points: vec![[0.0, 4.0], [6.0, 4.0]], depth: 0.5, rows: 4 };
         let mut layout = Layout::default();
         let (c, b) = (column.build(&mut layout), beam.build(&mut layout));
@@ -216,5 +233,8 @@ mod tests {
             }
         }
         assert!(Member { rows: 1, ..beam.clone() }.validate().unwrap_err().starts_with("rows"));
+        // The beam's two outer bars are anchored into the column (indices below the column's count).
+        let anchors = b.bars.iter().filter(|p| p[0] < c.discs.len()).count();
+        assert_eq!(anchors, 2, "{:?}", b.bars.iter().filter(|p| p[0] < c.discs.len()).collect::<Vec<_>>());
     }
 }
