@@ -692,6 +692,13 @@ fn prescription(at: &str, b: &BcSpec) -> Result<Prescription> {
     })
 }
 
+/// An error from a message "key = value: rule" of a table at `at` (`fallback` when it names no key).
+fn keyed_error(at: &str, fallback: &str, message: &str) -> Error {
+    let (key, rest) = message.split_once(" = ").unwrap_or((fallback, message));
+    let (value, rule) = rest.split_once(": ").unwrap_or((rest, ""));
+    Error::input(format!("{at}.{key}"), value, rule.to_string())
+}
+
 /// Elements of the `[[member]]` tables, joined where they meet, with groups `<name>` (all),
 /// `<name>.start`, `<name>.end` (the end faces: a fixed support) and `<name>.start_centre`,
 /// `<name>.end_centre` (the face element on the centreline point: a pinned support); an end that
@@ -707,11 +714,7 @@ fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, mat
         let at = format!("member[{}]", spec.name);
         let mat = lookup(format!("{at}.material"), &spec.material, material_names)?;
         let member = Member { name: spec.name.clone(), points: spec.points.clone(), depth: spec.depth, rows: spec.rows };
-        member.validate().map_err(|m| {
-            let (key, rest) = m.split_once(" = ").unwrap_or(("points", &m));
-            let (value, rule) = rest.split_once(": ").unwrap_or((rest, ""));
-            Error::input(format!("{at}.{key}"), value, rule.to_string())
-        })?;
+        member.validate().map_err(|m| keyed_error(&at, "points", &m))?;
         let built = member.build(&mut layout);
         let base = model.elements.len() as u32;
         let rho = model.materials[mat].density;
@@ -907,11 +910,7 @@ impl CaseFile {
         match (&self.laws.reinforcement, bars.is_empty()) {
             (Some(r), false) => {
                 let steel = BarSteel { youngs_modulus: r.e, yield_stress: r.yield_stress, hardening: r.hardening, rupture_strain: r.rupture_strain };
-                steel.validate().map_err(|m| {
-                    let (key, rest) = m.split_once(" = ").unwrap_or(("E", &m));
-                    let (value, rule) = rest.split_once(": ").unwrap_or((rest, ""));
-                    Error::input(format!("laws.reinforcement.{key}"), value, rule.to_string())
-                })?;
+                steel.validate().map_err(|m| keyed_error("laws.reinforcement", "E", &m))?;
                 laws.push(Box::new(Reinforcement::new(&model, steel, bars)));
             }
             (None, false) => return Err(Error::input("laws.reinforcement", "(missing)", "members with bar_area need the bars' steel in [laws.reinforcement]")),
