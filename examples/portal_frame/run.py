@@ -32,7 +32,7 @@ def case(rows: int, loading: str, duration: float) -> str:
     bcs = {
         "free": '[[bc]]\ngroup = "left.start"\nkind = "fixed"\n[[bc]]\ngroup = "right.start"\nkind = "fixed"\n',
         "push": '[[bc]]\ngroup = "left.start"\nkind = "fixed"\n[[bc]]\ngroup = "right.start"\nkind = "fixed"\n'
-        '[[bc]]\ngroup = "pushed"\nkind = "velocity"\ndofs = ["x"]\nvalue = 0.5\n',
+        '[[bc]]\ngroup = "pushed"\nkind = "velocity"\ndofs = ["x"]\ntable = { time = [0, 0.3], value = [0, 0.1] }\n',
         "shake": '[[bc]]\ngroup = "base"\nkind = "fixed"\ndofs = ["z", "rot"]\n'
         '[[bc]]\ngroup = "base"\nkind = "acceleration"\ndofs = ["x"]\nsine = { amplitude = 12.0, frequency = 2.0 }\n',
     }[loading]
@@ -145,8 +145,8 @@ def pushover(rows: int, duration: float) -> dict:
     for k in range(0, steps, chunk):
         sim.step(chunk)
         drift.append(sim.displacement[g["pushed"], 0].mean())
-        # The fixed base elements carry the base shear as their interaction force.
-        shear.append(-sim.force[bases, 0].sum())
+        # The fixed base elements feel the base shear as the interaction force the frame exerts.
+        shear.append(sim.force[bases, 0].sum())
     return {"drift": np.array(drift), "base_shear": np.array(shear), "final": sim.position, "radius": sim.radius}
 
 
@@ -185,7 +185,7 @@ def main():
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    push_time, shake_time = (0.2, 0.3) if args.quick else (2.0, 4.0)
+    push_time, shake_time = (0.3, 0.3) if args.quick else (5.0, 4.0)
 
     reference = elastic_period(H, L)
     clear = elastic_period(H - D / 2, L - D)
@@ -198,10 +198,15 @@ def main():
     ax[0].set_xlabel("time (s)")
     ax[0].set_ylabel("beam sway (mm)")
     ax[0].set_title(f"T1 = {free['period_s']:.4f} s; elastic frame {reference['period_s']:.4f} s (centreline), {clear['period_s']:.4f} s (clear spans)", fontsize=9)
-    ax[1].plot(push["drift"] * 100 / H, push["base_shear"] / 1e3)
+    # The base shear rings with the frame's own vibration as links break: show a running mean too.
+    window = 9
+    smooth = np.convolve(push["base_shear"], np.ones(window) / window, mode="same")
+    ax[1].plot(push["drift"] * 100 / H, push["base_shear"] / 1e3, color="0.75", lw=0.8, label="sampled")
+    ax[1].plot(push["drift"] * 100 / H, smooth / 1e3, lw=1.5, label=f"running mean of {window}")
+    ax[1].legend()
     ax[1].set_xlabel("drift (% of column height)")
     ax[1].set_ylabel("base shear (kN)")
-    ax[1].set_title("pushover")
+    ax[1].set_title("pushover at the left beam-column joint (0.1 m/s after a 0.3 s ramp)")
     fig.savefig(out / "period_and_pushover.png", dpi=110)
     fig2, ax2 = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
     draw_state(ax2, push["final"], push["radius"], "end of pushover")

@@ -172,6 +172,15 @@ impl Member {
                     if outer && previous.is_none() && ta > 0.0 {
                         out.bars.extend(layout.anchor(p, 4.0 * radius).map(|k| [k, origin + me]));
                     }
+                    // The offset outer row stops half a spacing short of a free end: anchor its
+                    // bar to the nearest element on the end line (where a support holds).
+                    let offset_row = outer && row % 2 == 1;
+                    if offset_row && previous.is_none() && ta == 0.0 && k == 0 {
+                        out.bars.extend(nearest_in(&out.discs, &out.start_face, p).map(|f| [origin + f, origin + me]));
+                    }
+                    if offset_row && last_of_row && tb == 0.0 && k == last_piece {
+                        out.bars.extend(nearest_in(&out.discs, &out.end_face, p).map(|f| [origin + f, origin + me]));
+                    }
                     if outer && last_of_row && tb > 0.0 {
                         out.bars.extend(layout.anchor(p, 4.0 * radius).map(|k| [k, origin + me]));
                     }
@@ -187,16 +196,16 @@ impl Member {
             layout.footprints.push(Footprint { a, axis, length, half_depth: 0.5 * self.depth, reach: 0.5 * step });
             layout.discs.extend_from_slice(&out.discs[placed..]);
         }
-        let nearest = |face: &[usize], p: Vec2| {
-            face.iter().copied().min_by(|&i, &j| {
-                let d = |k: usize| norm(sub([out.discs[k].x, out.discs[k].z], p));
-                d(i).total_cmp(&d(j))
-            })
-        };
-        out.start_centre = nearest(&out.start_face, self.points[0]).unwrap_or(usize::MAX);
-        out.end_centre = nearest(&out.end_face, *self.points.last().unwrap()).unwrap_or(usize::MAX);
+        out.start_centre = nearest_in(&out.discs, &out.start_face, self.points[0]).unwrap_or(usize::MAX);
+        out.end_centre = nearest_in(&out.discs, &out.end_face, *self.points.last().unwrap()).unwrap_or(usize::MAX);
         out
     }
+}
+
+/// The element of `set` nearest to p.
+fn nearest_in(discs: &[Disc], set: &[usize], p: Vec2) -> Option<usize> {
+    let d = |k: usize| norm(sub([discs[k].x, discs[k].z], p));
+    set.iter().copied().min_by(|&i, &j| d(i).total_cmp(&d(j)))
 }
 
 #[cfg(test)]
@@ -211,9 +220,10 @@ mod tests {
         let area: f64 = b.areas.iter().sum();
         assert!((area - 10.0).abs() < 1e-12, "area {area}");
         assert_eq!(b.start_face.len(), 2);
-        // Bars along both outer rows: one per spacing, each row one even and one odd row here.
+        // Bars along both outer rows (one even, one odd row here): one per spacing,
         let spans = (10.0f64 / (2.0 / (4.0 * 3f64.sqrt()))).round() as usize;
-        assert_eq!(b.bars.len(), spans + (spans - 1));
+        // plus the anchorage of the offset row into both end faces.
+        assert_eq!(b.bars.len(), spans + (spans - 1) + 2);
         assert!(b.start_face.iter().all(|&i| b.discs[i].x.abs() < 1e-12));
         assert!(b.end_face.iter().all(|&i| (b.discs[i].x - 10.0).abs() < 1e-12));
         let zs: Vec<f64> = b.start_face.iter().map(|&i| b.discs[i].z).collect();
