@@ -10,8 +10,11 @@ use crate::error::{Error, Result};
 use crate::geom::Wall;
 use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, ForceForm, Gradient, PaperModulus};
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
+use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants, PoreSpringParams, PoreSprings};
+use crate::laws::reinforcement::{BarSteel, Reinforcement};
 use crate::laws::Interaction;
 use crate::material::{Material, Plane};
+use crate::members::{Layout, Member};
 use crate::model::{dof, Links, Model};
 use crate::packing::{self, Disc, Lattice, Polygon, RadiusDistribution, RandomSpec};
 use crate::simulation::{CriticalStep, Damping, Simulation};
@@ -24,7 +27,10 @@ pub struct CaseFile {
     #[serde(default)]
     pub model: ModelSpec,
     pub material: Vec<MaterialSpec>,
+    #[serde(default)]
     pub region: Vec<RegionSpec>,
+    #[serde(default)]
+    pub member: Vec<MemberSpec>,
     #[serde(default)]
     pub wall: Vec<WallSpec>,
     #[serde(default)]
@@ -159,6 +165,22 @@ fn overlap_tolerance() -> f64 {
     1e-3
 }
 
+/// A structural member: a multi-row strip of elements along a centreline polyline (members.rs).
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MemberSpec {
+    pub name: String,
+    pub material: String,
+    /// Centreline [[x, z], ...], at least two points.
+    pub points: Vec<[f64; 2]>,
+    /// Section depth (m).
+    pub depth: f64,
+    /// Element rows across the depth (≥ 2).
+    pub rows: usize,
+    /// Area (m², in the model depth) of the reinforcing bars along each face; needs [laws.reinforcement].
+    pub bar_area: Option<f64>,
+}
+
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct WallSpec {
@@ -190,11 +212,13 @@ pub struct GroupSpec {
 pub struct LawsSpec {
     pub element_springs: Option<ElementSpringsSpec>,
     pub elastic_wave: Option<ElasticWaveSpec>,
+    pub pore_springs: Option<PoreSpringsSpec>,
+    pub reinforcement: Option<ReinforcementSpec>,
 }
 
 impl Default for LawsSpec {
     fn default() -> Self {
-        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), elastic_wave: None }
+        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), elastic_wave: None, pore_springs: None, reinforcement: None }
     }
 }
 
@@ -233,6 +257,54 @@ fn p_wave() -> PaperModulus {
 }
 fn hourglass() -> f64 {
     crate::laws::elastic_wave::DEFAULT_HOURGLASS
+}
+
+/// Steel of the reinforcing bars of `[[member]]`s with `bar_area`.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ReinforcementSpec {
+    #[serde(rename = "E", default = "steel_modulus")]
+    pub e: f64,
+    pub yield_stress: f64,
+    #[serde(default = "steel_hardening")]
+    pub hardening: f64,
+    pub rupture_strain: f64,
+}
+
+fn steel_modulus() -> f64 {
+    2e11
+}
+fn steel_hardening() -> f64 {
+    0.01
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BreakageSpec {
+    None,
+    Brittle,
+    Softening,
+}
+
+/// Pore springs (Meguro–Hakuno); see docs/case-format-pore-springs.md.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PoreSpringsSpec {
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// k_n = c1 E l; give c1 and c2 together. Default: calibrated per material so that a regular
+    /// hexagonal assembly has the material's E and ν in the model's plane.
+    pub c1: Option<f64>,
+    /// k_t = c2 G l.
+    pub c2: Option<f64>,
+    #[serde(default = "brittle")]
+    pub breakage: BreakageSpec,
+    /// G_f (J/m²), with breakage = "softening".
+    pub fracture_energy: Option<f64>,
+}
+
+fn brittle() -> BreakageSpec {
+    BreakageSpec::Brittle
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -745,6 +817,102 @@ fn prescription(at: &str, b: &BcSpec) -> Result<Prescription> {
     })
 }
 
+/// An error from a message "key = value: rule" of a table at `at` (`fallback` when it names no key).
+fn keyed_error(at: &str, fallback: &str, message: &str) -> Error {
+    let (key, rest) = message.split_once(" = ").unwrap_or((fallback, message));
+    let (value, rule) = rest.split_once(": ").unwrap_or((rest, ""));
+    Error::input(format!("{at}.{key}"), value, rule.to_string())
+}
+
+/// Elements of the `[[member]]` tables, joined where they meet, with groups `<name>` (all),
+/// `<name>.start`, `<name>.end` (the end faces: a fixed support) and `<name>.start_centre`,
+/// `<name>.end_centre` (the face element on the centreline point: a pinned support); an end that
+/// lies in an earlier member is a joint and gets no groups.
+/// Returns the reinforcing bars (element pair, bar area) of members with `bar_area`.
+fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, material_names: &[&str]) -> Result<Vec<([u32; 2], f64)>> {
+    unique("member", specs.iter().map(|m| m.name.as_str()))?;
+    let mut layout = Layout::default();
+    let mut bars = Vec::new();
+    // Layout indices count the member elements in build order, after the regions' elements.
+    let first = model.elements.len() as u32;
+    for (k, spec) in specs.iter().enumerate() {
+        let at = format!("member[{}]", spec.name);
+        let mat = lookup(format!("{at}.material"), &spec.material, material_names)?;
+        let member = Member { name: spec.name.clone(), points: spec.points.clone(), depth: spec.depth, rows: spec.rows };
+        member.validate().map_err(|m| keyed_error(&at, "points", &m))?;
+        let built = member.build(&mut layout);
+        let base = model.elements.len() as u32;
+        let rho = model.materials[mat].density;
+        for (d, a) in built.discs.iter().zip(&built.areas) {
+            model.elements.push([d.x, d.z], d.r, *a, mat as u32, (first_region + k) as u32, rho, model.depth);
+        }
+        let ids = |set: &[usize]| set.iter().map(|&i| base + i as u32).collect::<Vec<u32>>();
+        if let Some(area) = spec.bar_area {
+            let area = positive(format!("{at}.bar_area"), area)?;
+            bars.extend(built.bars.iter().map(|b| ([first + b[0] as u32, first + b[1] as u32], area)));
+        }
+        model.groups.add(&spec.name, (base..model.elements.len() as u32).collect())?;
+        // An end inside an earlier member is a joint: its face was dropped and it has no groups.
+        for (end, face, centre) in [("start", &built.start_face, built.start_centre), ("end", &built.end_face, built.end_centre)] {
+            if !face.is_empty() {
+                model.groups.add(&format!("{}.{end}", spec.name), ids(face))?;
+                model.groups.add(&format!("{}.{end}_centre", spec.name), ids(&[centre]))?;
+            }
+        }
+    }
+    Ok(bars)
+}
+
+/// c1, c2 per material (given, or calibrated to the material's E and ν) and the breakage mode.
+fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model) -> Result<PoreSpringParams> {
+    let at = "laws.pore_springs";
+    let (c1, c2) = match (ps.c1, ps.c2) {
+        (Some(c1), Some(c2)) => {
+            positive(format!("{at}.c1"), c1)?;
+            if !(c2 >= 0.0 && c2.is_finite()) {
+                return Err(Error::input(format!("{at}.c2"), c2, "must be a finite number >= 0"));
+            }
+            (vec![c1; model.materials.len()], vec![c2; model.materials.len()])
+        }
+        (None, None) => {
+            let mut c = (Vec::new(), Vec::new());
+            for m in &model.materials {
+                let target = ElasticConstants { youngs_modulus: m.youngs_modulus, poisson_ratio: m.poisson_ratio };
+                let (c1, c2) = calibrate(m, target, model.plane)
+                    .map_err(|why| Error::input(format!("material[{}].nu", m.name), m.poisson_ratio, format!("{why}; give laws.pore_springs.c1 and c2 explicitly or lower nu")))?;
+                c.0.push(c1);
+                c.1.push(c2);
+            }
+            c
+        }
+        (Some(_), None) => return Err(Error::input(format!("{at}.c2"), "(missing)", "give c1 and c2 together, or neither to calibrate them from E and nu")),
+        (None, Some(_)) => return Err(Error::input(format!("{at}.c1"), "(missing)", "give c1 and c2 together, or neither to calibrate them from E and nu")),
+    };
+    let breakage = match (ps.breakage, ps.fracture_energy) {
+        (BreakageSpec::None, None) => Breakage::None,
+        (BreakageSpec::Brittle, None) => Breakage::Brittle,
+        (BreakageSpec::Softening, Some(g)) => Breakage::Softening { fracture_energy: positive(format!("{at}.fracture_energy"), g)? },
+        (BreakageSpec::Softening, None) => return Err(Error::input(format!("{at}.fracture_energy"), "(missing)", "breakage = \"softening\" needs the fracture energy G_f (J/m²)")),
+        (_, Some(g)) => return Err(Error::input(format!("{at}.fracture_energy"), g, "only used with breakage = \"softening\"")),
+    };
+    if breakage != Breakage::None {
+        let linked: std::collections::BTreeSet<u32> = model.links.pairs.iter().flat_map(|p| p.map(|i| model.elements.material[i as usize])).collect();
+        for &k in &linked {
+            let m = &model.materials[k as usize];
+            for (key, value) in [("tensile_strength", m.tensile_strength), ("cohesion", m.cohesion)] {
+                if !(value > 0.0) {
+                    return Err(Error::input(
+                        format!("material[{}].{key}", m.name),
+                        value,
+                        format!("elements linked by breakable pore springs need a {key} > 0; give one or set {at}.breakage = \"none\""),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(PoreSpringParams { c1, c2, breakage })
+}
+
 impl CaseFile {
     /// Build the model, laws, conditions, time step and stages; every rule checked here.
     pub fn prepare(&self) -> Result<Prepared> {
@@ -780,8 +948,8 @@ impl CaseFile {
             PlaneSpec::Stress => Plane::Stress,
         };
 
-        if self.region.is_empty() {
-            return Err(Error::input("region", "[]", "define at least one [[region]] of elements"));
+        if self.region.is_empty() && self.member.is_empty() {
+            return Err(Error::input("region", "[]", "define at least one [[region]] or [[member]] of elements"));
         }
         unique("region", self.region.iter().map(|r| r.name.as_str()))?;
         let region_names: Vec<&str> = self.region.iter().map(|r| r.name.as_str()).collect();
@@ -813,6 +981,7 @@ impl CaseFile {
             let members = (0..model.elements.len() as u32).filter(|&i| model.elements.region[i as usize] == k as u32).collect();
             model.groups.add(&r.name, members)?;
         }
+        let bars = add_members(&self.member, &mut model, self.region.len(), &material_names)?;
 
         unique("wall", self.wall.iter().map(|w| w.name.as_str()))?;
         for w in &self.wall {
@@ -879,8 +1048,26 @@ impl CaseFile {
             };
             laws.push(Box::new(ElasticWave::new(&model, params)));
         }
+        if let Some(ps) = &self.laws.pore_springs {
+            if ps.enabled {
+                if self.links.is_none() {
+                    model.links = Links::build(&model.elements, gap_tolerance());
+                }
+                laws.push(Box::new(PoreSprings::new(&model, pore_spring_params(ps, &model)?)));
+            }
+        }
+        match (&self.laws.reinforcement, bars.is_empty()) {
+            (Some(r), false) => {
+                let steel = BarSteel { youngs_modulus: r.e, yield_stress: r.yield_stress, hardening: r.hardening, rupture_strain: r.rupture_strain };
+                steel.validate().map_err(|m| keyed_error("laws.reinforcement", "E", &m))?;
+                laws.push(Box::new(Reinforcement::new(&model, steel, bars)));
+            }
+            (None, false) => return Err(Error::input("laws.reinforcement", "(missing)", "members with bar_area need the bars' steel in [laws.reinforcement]")),
+            (Some(_), true) => return Err(Error::input("laws.reinforcement", "given", "no [[member]] has a bar_area: there are no bars")),
+            (None, true) => {}
+        }
         if laws.is_empty() {
-            return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs, laws.elastic_wave)"));
+            return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs, laws.elastic_wave, laws.pore_springs)"));
         }
 
         let group_names: Vec<String> = model.groups.names.clone();
@@ -1159,5 +1346,88 @@ duration = 0.01
             assert!((x - 1.0 / 3.0).abs() < 1e-12);
         }
         assert_eq!(point_weights(&e, [2.0, 0.0]), (vec![1], vec![1.0]));
+    }
+}
+
+#[cfg(test)]
+mod member_tests {
+    use super::*;
+
+    const FRAME: &str = r#"
+[model]
+plane = "stress"
+[[material]]
+name = "concrete"
+E = 2.5e10
+nu = 0.2
+rho = 2400
+friction_angle = 35
+cohesion = 6e6
+tensile_strength = 3e6
+[[member]]
+name = "left"
+material = "concrete"
+points = [[0, 0], [0, 4.25]]
+depth = 0.5
+rows = 4
+[[member]]
+name = "right"
+material = "concrete"
+points = [[6, 0], [6, 4.25]]
+depth = 0.5
+rows = 4
+[[member]]
+name = "beam"
+material = "concrete"
+points = [[0, 4], [6, 4]]
+depth = 0.5
+rows = 4
+bar_area = 1e-3
+[laws.reinforcement]
+yield_stress = 4e8
+rupture_strain = 0.05
+[links]
+gap_tolerance = 0.5
+[laws.pore_springs]
+[[bc]]
+group = "left.start"
+kind = "fixed"
+[[bc]]
+group = "right.start_centre"
+kind = "fixed"
+dofs = ["x", "z"]
+[[stage]]
+name = "s"
+steps = 1
+"#;
+
+    #[test]
+    fn a_portal_frame_builds_with_joined_members_and_support_groups() {
+        let p = CaseFile::from_toml(FRAME).unwrap().prepare().unwrap();
+        let m = &p.sim.model;
+        let beam = m.groups.get("beam").unwrap();
+        assert!(m.groups.get("beam.start").is_none() && m.groups.get("left.end").is_some());
+        assert_eq!(m.groups.get("right.start_centre").unwrap().len(), 1);
+        // The beam is linked to both columns.
+        for column in ["left", "right"] {
+            let col = m.groups.get(column).unwrap();
+            let joined = m.links.pairs.iter().filter(|[i, j]| (beam.contains(i) && col.contains(j)) || (beam.contains(j) && col.contains(i))).count();
+            assert!(joined >= 4, "{column}: {joined} links to the beam");
+        }
+        assert_eq!(p.sim.laws.iter().map(|l| l.name()).collect::<Vec<_>>(), ["pore_springs", "reinforcement"]);
+        let area: f64 = m.elements.area.iter().sum();
+        assert!(area > 0.5 * (4.0 + 4.0 + 6.0) * 0.9 && area < 0.5 * (4.0 + 4.0 + 6.0) * 1.05, "area {area}");
+    }
+
+    #[test]
+    fn bad_member_input_names_the_field() {
+        let msg = CaseFile::from_toml(&FRAME.replacen("rows = 4", "rows = 1", 1)).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("member[left].rows"), "{msg}");
+        let msg = CaseFile::from_toml(&FRAME.replacen("points = [[0, 0], [0, 4.25]]", "points = [[0, 0]]", 1)).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("member[left].points"), "{msg}");
+        let msg = CaseFile::from_toml(&FRAME.replace("rupture_strain = 0.05", "rupture_strain = 0.001")).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("laws.reinforcement.rupture_strain"), "{msg}");
+        let msg = CaseFile::from_toml(&FRAME.replace("[laws.reinforcement]\nyield_stress = 4e8\nrupture_strain = 0.05\n", "")).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("laws.reinforcement"), "{msg}");
     }
 }

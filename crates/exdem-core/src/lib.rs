@@ -12,12 +12,14 @@ pub mod error;
 pub mod geom;
 pub mod laws;
 pub mod material;
+pub mod members;
 pub mod model;
 pub mod output;
 pub mod packing;
 pub mod case;
 pub mod run;
 pub mod simulation;
+pub mod statics;
 pub mod verify;
 
 pub use error::{Error, Result};

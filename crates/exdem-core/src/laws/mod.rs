@@ -4,6 +4,8 @@
 
 pub mod elastic_wave;
 pub mod element_springs;
+pub mod pore_springs;
+pub mod reinforcement;
 
 use crate::geom::Vec2;
 use crate::model::{FailureMode, Model};

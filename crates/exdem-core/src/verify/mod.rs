@@ -5,6 +5,8 @@ pub mod dem;
 pub mod seismic;
 pub mod wave;
 pub mod wave_speed;
+pub mod members;
+pub mod pore;
 
 use crate::error::Result;
 
@@ -36,6 +38,8 @@ pub fn registry() -> Vec<Case> {
     cases.extend(wave::cases());
     cases.extend(wave_speed::cases());
     cases.extend(seismic::cases());
+    cases.extend(pore::cases());
+    cases.extend(members::cases());
     cases
 }
 
@@ -55,6 +59,14 @@ pub(crate) fn result(id: &'static str, measures: &str, source: &str, reference: 
 
 pub(crate) fn relative(measured: f64, reference: f64) -> f64 {
     (measured - reference).abs() / reference.abs()
+}
+
+/// Run one registered case and fail with its numbers if it does not pass (for the cargo tests).
+#[cfg(test)]
+pub(crate) fn check(id: &str) {
+    let case = registry().into_iter().find(|c| c.id == id).unwrap();
+    let r = (case.run)().unwrap();
+    assert!(r.passed, "{id}: measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measured, r.reference, r.error, r.tolerance);
 }
 
 #[cfg(test)]
