@@ -1,7 +1,7 @@
 //! Verification of structural members made of pore-spring elements: a cantilever against
 //! Timoshenko beam theory.
 
-use super::pore::{material, pore};
+use super::pore::{disc_model, material, pore};
 use super::{relative, result, Case, CaseResult};
 use crate::error::Result;
 use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants};
@@ -120,11 +120,8 @@ fn cantilever(rows: usize) -> (Model, Vec<Box<dyn Interaction>>, BuiltMember, Ve
     let mat = material(2e10, 0.2, 2400.0);
     let member = Member { name: "beam".into(), points: vec![[0.0, 0.0], [LENGTH, 0.0]], depth: DEPTH, rows };
     let built = member.build(&mut Layout::default());
-    let mut model = Model::new(vec![mat.clone()]);
+    let mut model = disc_model(mat.clone(), &built.discs, &built.areas);
     model.plane = Plane::Stress;
-    for (d, a) in built.discs.iter().zip(&built.areas) {
-        model.elements.push([d.x, d.z], d.r, *a, 0, 0, mat.density, 1.0);
-    }
     model.links = Links::build(&model.elements, 0.05);
     let (c1, c2) = calibrate(&mat, ElasticConstants { youngs_modulus: mat.youngs_modulus, poisson_ratio: mat.poisson_ratio }, Plane::Stress).expect("reachable");
     let (first, last) = row_ends(&model);
@@ -238,10 +235,7 @@ mod tests {
         mat.tensile_strength = 3e6;
         let member = Member { name: "tie".into(), points: vec![[0.0, 0.0], [2.0, 0.0]], depth: 0.5, rows: 4 };
         let built = member.build(&mut Layout::default());
-        let mut model = Model::new(vec![mat.clone()]);
-        for (d, a) in built.discs.iter().zip(&built.areas) {
-            model.elements.push([d.x, d.z], d.r, *a, 0, 0, mat.density, 1.0);
-        }
+        let mut model = disc_model(mat.clone(), &built.discs, &built.areas);
         model.links = Links::build(&model.elements, 0.05);
         let bar_area = 2.5e-4;
         let steel = BarSteel { youngs_modulus: 2e11, yield_stress: 4e8, hardening: 0.01, rupture_strain: 0.05 };

@@ -41,6 +41,16 @@ pub(crate) fn pore(model: &Model, c1: f64, c2: f64, breakage: Breakage) -> PoreS
     PoreSprings::new(model, PoreSpringParams { c1: vec![c1; n], c2: vec![c2; n], breakage })
 }
 
+/// A model of one material from discs and their tributary areas (unit depth).
+pub(crate) fn disc_model(m: Material, discs: &[packing::Disc], areas: &[f64]) -> Model {
+    let rho = m.density;
+    let mut model = Model::new(vec![m]);
+    for (d, a) in discs.iter().zip(areas) {
+        model.elements.push([d.x, d.z], d.r, *a, 0, 0, rho, 1.0);
+    }
+    model
+}
+
 /// A hexagonal block of `nx` discs per row and `nz` rows of radius r, masses from the power cells,
 /// links between touching discs.
 pub(crate) fn hex_block(m: Material, nx: usize, nz: usize, r: f64) -> Model {
@@ -49,11 +59,7 @@ pub(crate) fn hex_block(m: Material, nx: usize, nz: usize, r: f64) -> Model {
     let domain = Polygon::rectangle(0.0, 0.0, width, height);
     let discs = packing::lattice(&domain, Lattice::Hexagonal, r).expect("lattice");
     let areas = packing::tributary_areas(&domain, &discs);
-    let rho = m.density;
-    let mut model = Model::new(vec![m]);
-    for (d, a) in discs.iter().zip(areas) {
-        model.elements.push([d.x, d.z], d.r, a, 0, 0, rho, 1.0);
-    }
+    let mut model = disc_model(m, &discs, &areas);
     model.links = Links::build(&model.elements, 0.01);
     model
 }
@@ -378,10 +384,7 @@ fn brazilian() -> Result<CaseResult> {
     };
     let discs = packing::lattice(&circle, Lattice::Hexagonal, r).expect("lattice");
     let areas = packing::tributary_areas(&circle, &discs);
-    let mut model = Model::new(vec![mat.clone()]);
-    for (d, a) in discs.iter().zip(areas) {
-        model.elements.push([d.x, d.z], d.r, a, 0, 0, mat.density, 1.0);
-    }
+    let mut model = disc_model(mat.clone(), &discs, &areas);
     // The lattice is not centred: take the disc's centre as the mean of the element centres.
     let n = model.elements.len();
     let centre = model.elements.reference.iter().fold([0.0; 2], |c, p| add(c, scale(*p, 1.0 / n as f64)));
