@@ -46,7 +46,7 @@ pub struct LawEnergy {
 #[derive(Clone, Debug, Default)]
 pub struct LineSet {
     pub lines: Vec<[u32; 2]>,
-    /// 0 = link, 1 = contact.
+    /// 0 = link, 1 = contact, 2 = reinforcing bar.
     pub kind: Vec<i32>,
     /// Normal force (N per model depth), compression positive.
     pub normal_force: Vec<f64>,
