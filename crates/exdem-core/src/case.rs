@@ -286,7 +286,7 @@ pub enum BreakageSpec {
     Softening,
 }
 
-/// Pore springs (Meguro–Hakuno); see docs/case-format-pore-springs.md.
+/// Pore springs (Meguro–Hakuno); see docs/case-format.md, `[laws.pore_springs]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct PoreSpringsSpec {
