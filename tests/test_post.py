@@ -94,3 +94,28 @@ def test_cli_post(tmp_path, cli):
     assert "transfer_surface_base.csv" in r.stdout
     r = cli("post", tmp_path / "nope")
     assert r.returncode == 2 and "no such run folder" in r.stderr
+
+
+def test_storey_drift_from_sensors_named_in_the_case(tmp_path):
+    from conftest import small_case
+
+    import exdem
+    from exdem.post import post
+
+    v = 0.01
+    case = small_case(
+        wall=[], model={"gravity": [0.0, 0.0]},
+        group=[{"name": "roof", "region": "block", "box": [-1, 0.2, 2, 1]}, {"name": "footing", "region": "block", "box": [-1, -1, 2, 0.03]}],
+        bc=[{"group": "roof", "kind": "velocity", "dofs": ["x"], "value": v}, {"group": "footing", "kind": "fixed"}],
+        sensor=[{"name": "roof", "group": "roof", "drift_below": "footing"}, {"name": "footing", "group": "footing"}],
+        stage=[{"name": "push", "steps": 200}],
+    )
+    summary = exdem.run(case, tmp_path, progress=False)
+    written = post(tmp_path, tmp_path / "post")
+    assert tmp_path / "post" / "drift_roof.csv" in written and tmp_path / "post" / "drift.png" in written
+    d = np.genfromtxt(tmp_path / "post" / "drift_roof.csv", delimiter=",", names=True)
+    z = {s["name"]: s["z"] for s in summary["sensors"]}
+    assert d["drift_ratio"][-1] == pytest.approx(v * d["time_s"][-1] / (z["roof"] - z["footing"]), rel=1e-9)
+    with pytest.raises(exdem.InputError, match=r"sensor\[footing\]\.drift_below"):
+        bad = dict(case, sensor=[{"name": "roof", "group": "roof"}, {"name": "footing", "group": "footing", "drift_below": "roof"}])
+        exdem.Simulation(bad)

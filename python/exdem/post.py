@@ -12,6 +12,9 @@ absolute accelerations of the sensor's elements). For each sensor and component:
   ``fourier_smoothed_<name>.csv`` and ``fourier_<name>.png`` — Konno–Ohmachi smoothed (b = 40) at
   log-spaced frequencies.
 
+Sensors with ``drift_below`` in the case: ``drift_<name>.csv`` and ``drift.png`` — the storey
+drift ratio (u_x − u_x,below)/(z − z_below) with the heights from ``summary.json``.
+
 When the run has sensors named ``surface`` and ``base``: ``transfer_surface_base.csv`` / ``.png``
 — for each component, the Konno–Ohmachi-smoothed amplitude spectrum of the surface acceleration
 divided by that of the base acceleration (smooth each, then divide;
@@ -135,6 +138,7 @@ def post(run_dir, out=None, start: float = 0.0, fmax: float = 50.0, b: float = 4
                                   [centres, smooth["x"], smooth["z"]]))  # fmt: skip
         if figures:
             written += _figures_sensor(out, name, spec, freq[band], {k: v[1][band] for k, v in fas.items()}, centres, smooth, b)
+    written += _drifts(run_dir, out, start, figures)
     if "surface" in motions and "base" in motions:
         s, r = motions["surface"], motions["base"]
         if s["x"].npts != r["x"].npts or not math.isclose(s["x"].dt, r["x"].dt, rel_tol=1e-9):
@@ -198,3 +202,41 @@ def _figure_transfer(out, centres, tf, b) -> Path:
     fig.savefig(p, dpi=110)
     plt.close(fig)
     return p
+
+
+def _drifts(run_dir: Path, out: Path, start: float, figures: bool) -> list[Path]:
+    """Storey drift ratios (u_x − u_x,below)/(z − z_below) of the sensors that name a
+    ``drift_below`` in the case, from the run's summary (reference heights) and histories."""
+    import json
+
+    summary_path = run_dir / "summary.json"
+    if not summary_path.is_file():
+        return []
+    sensors = {s["name"]: s for s in json.loads(summary_path.read_text()).get("sensors", [])}
+    pairs = [(name, s["drift_below"]) for name, s in sensors.items() if s.get("drift_below")]
+    written = []
+    drifts = {}
+    for name, below in pairs:
+        top, bottom = read_sensor(run_dir / f"sensor_{name}.csv"), read_sensor(run_dir / f"sensor_{below}.csv")
+        keep = top["time"] >= start
+        height = sensors[name]["z"] - sensors[below]["z"]
+        ratio = (top["ux"] - bottom["ux"]) / height
+        drifts[name] = (top["time"][keep], ratio[keep], below)
+        written.append(_write_csv(out / f"drift_{name}.csv", ["time_s", "drift_ratio"], [top["time"][keep], ratio[keep]]))
+    if figures and drifts:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7, 3.6), constrained_layout=True)
+        for name, (t, r, below) in drifts.items():
+            ax.plot(t, 100 * r, lw=0.8, label=f"{name} over {below}: peak {100 * np.abs(r).max():.2f} %")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("drift ratio (%)")
+        ax.legend()
+        path = out / "drift.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    return written

@@ -486,6 +486,9 @@ pub struct SensorSpec {
     pub name: String,
     pub group: Option<String>,
     pub point: Option<[f64; 2]>,
+    /// Another sensor below this one: `exdem post` writes the storey drift ratio
+    /// (u_x − u_x,below) / (z − z_below) between them.
+    pub drift_below: Option<String>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -606,6 +609,9 @@ pub struct Sensor {
     pub elements: Vec<u32>,
     /// Weights summing to 1.
     pub weights: Vec<f64>,
+    /// The weighted reference position.
+    pub reference: [f64; 2],
+    pub drift_below: Option<String>,
 }
 
 /// Inverse-distance weights (1/d²) of the three elements nearest to `p` at their reference
@@ -1227,9 +1233,20 @@ impl CaseFile {
                 }
                 _ => return Err(Error::input(format!("{at}.group"), "(missing)", "give exactly one of group or point")),
             };
-            sensors.push(Sensor { name: s.name.clone(), elements, weights });
+            let e = &sim.model.elements;
+            let reference = elements.iter().zip(&weights).fold([0.0; 2], |acc, (&i, &w)| [acc[0] + w * e.reference[i as usize][0], acc[1] + w * e.reference[i as usize][1]]);
+            sensors.push(Sensor { name: s.name.clone(), elements, weights, reference, drift_below: s.drift_below.clone() });
         }
 
+        for s in &sensors {
+            if let Some(below) = &s.drift_below {
+                let names: Vec<&str> = sensors.iter().map(|x| x.name.as_str()).collect();
+                let k = lookup(format!("sensor[{}].drift_below", s.name), below, &names)?;
+                if !(s.reference[1] > sensors[k].reference[1]) {
+                    return Err(Error::input(format!("sensor[{}].drift_below", s.name), below, "must name a sensor lower than this one (drift = Δu_x / Δz)"));
+                }
+            }
+        }
         let total_steps: u64 = stages.iter().map(|s| s.steps).sum();
         let every = |interval: Option<f64>, field: &str, default_count: u64| -> Result<u64> {
             match interval {

@@ -209,6 +209,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             "time": p.sim.time,
             "wall_time_s": started.elapsed().as_secs_f64(),
             "frames": frames,
+            "sensors": p.sensors.iter().map(|s| json!({"name": s.name, "x": s.reference[0], "z": s.reference[1], "drift_below": s.drift_below})).collect::<Vec<_>>(),
             "regions": p.regions.iter().map(|(n, s)| json!({"name": n, "elements": s.count, "porosity": s.porosity, "mean_coordination": s.mean_coordination, "max_overlap": s.max_overlap})).collect::<Vec<_>>(),
             "stages": stages,
             "energy": energy_json(&p.sim.energy()),
