@@ -56,3 +56,11 @@ def test_bench_json_reports_speeds(cli):
     row = json.loads(r.stdout.splitlines()[0])
     assert row["elements"] == 400 and row["contacts"] > 1000 and row["threads"] == 1
     assert row["particle_steps_per_s"] > 0 and row["interaction_steps_per_s"] > row["particle_steps_per_s"]
+
+
+def test_check_warns_about_touching_regions_without_links(cli):
+    r = cli("check", ROOT / "tests" / "data" / "unlinked_layers.toml")
+    assert r.returncode == 0, r.stderr
+    assert "warning: regions lower and upper touch but share no link" in r.stdout
+    r = cli("check", ROOT / "examples" / "site_response" / "case.toml")
+    assert "warning" not in r.stdout

@@ -34,7 +34,36 @@ def _cmd_check(args) -> int:
     stages = ", ".join(f"{n} ({k} steps)" for n, k in s["stages"])
     print(f"stages: {stages}")
     print(f"steps: {s['steps']}   estimated run time: {s['estimated_run_time_s']:.1f} s")
+    if s["links"]:
+        for warning in _unlinked_neighbours(args.case, [r[0] for r in s["regions"]]):
+            print(f"warning: {warning}")
     return 0
+
+
+def _unlinked_neighbours(case, regions: list[str]) -> list[str]:
+    """Regions that touch but share no link: with a continuum law they would not hold together
+    (e.g. a lattice layer whose first row sits too far above the layer below)."""
+    import numpy as np
+
+    from .api import Simulation
+
+    sim = Simulation(case)
+    groups, links, pos, r = sim.groups, sim.links, sim.position, sim.radius
+    owner = np.full(sim.n, -1)
+    for k, name in enumerate(regions):
+        owner[groups[name]] = k
+    pairs = {tuple(sorted(p)) for p in owner[links].tolist() if p[0] != p[1]} if len(links) else set()
+    out = []
+    for a in range(len(regions)):
+        for b in range(a + 1, len(regions)):
+            ia, ib = groups[regions[a]], groups[regions[b]]
+            # Outlines that touch leave at most about 2r + √3 r between the nearest centres.
+            reach = 4.0 * max(r[ia].max(), r[ib].max())
+            lo_a, hi_a, lo_b, hi_b = pos[ia].min(0), pos[ia].max(0), pos[ib].min(0), pos[ib].max(0)
+            touching = np.all(lo_a - reach <= hi_b) and np.all(lo_b - reach <= hi_a)
+            if touching and (a, b) not in pairs:
+                out.append(f"regions {regions[a]} and {regions[b]} touch but share no link; raise links.gap_tolerance if they should hold together")
+    return out
 
 
 def _cmd_verify(args) -> int:
