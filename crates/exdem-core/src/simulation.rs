@@ -1,6 +1,8 @@
 //! The time-step pipeline: kick → drift → forces → kick (leapfrog in velocity-Verlet form,
 //! symplectic for translations and rotations), with prescribed motion, gravity and damping.
 
+use rayon::prelude::*;
+
 use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription};
 use crate::error::{Error, Result};
 use crate::geom::{add, scale, Vec2};
@@ -78,6 +80,10 @@ pub struct CriticalStep {
 
 const NO_BC: u16 = u16::MAX;
 
+/// Elements per parallel chunk of the kick; fixed so that the energy books do not depend on the
+/// number of threads.
+const KICK_CHUNK: usize = 1024;
+
 pub struct Simulation {
     pub model: Model,
     pub laws: Vec<Box<dyn Interaction>>,
@@ -104,6 +110,7 @@ pub struct Simulation {
     absorb_c: Vec<[f64; 2]>,
     absorb_drive: Vec<[f64; 2]>,
     bc_values: Vec<(bool, f64)>,
+    kick_sums: Vec<[f64; 4]>,
     /// Work of the interaction forces on the elements, as the integrator applies them.
     interaction_work: f64,
     /// Elastic energy at the first force evaluation.
@@ -144,6 +151,7 @@ impl Simulation {
             absorb_c: vec![[0.0; 2]; n],
             absorb_drive: vec![[0.0; 2]; n],
             bc_values: Vec::new(),
+            kick_sums: Vec::new(),
             interaction_work: 0.0,
             elastic_origin: None,
             evaluated: false,
@@ -348,39 +356,60 @@ impl Simulation {
             }
         }
         let Damping { mass_proportional: alpha, local: kappa, .. } = self.damping;
-        let e = &mut self.model.elements;
         let g = self.gravity;
-        for i in 0..e.len() {
-            for d in 0..3 {
-                let (m, internal, weight, viscous, v) = if d < 2 {
-                    (e.mass[i], self.forces.translation[i][d], e.mass[i] * g[d], self.viscous.translation[i][d], &mut e.velocity[i][d])
-                } else {
-                    (e.inertia[i], self.forces.rotation[i], 0.0, self.viscous.rotation[i], &mut e.angular_velocity[i])
-                };
-                let force = internal + weight;
-                let old = *v;
-                let c = self.bc_of[i][d];
-                if c != NO_BC {
-                    let (is_velocity, value) = self.bc_values[c as usize];
-                    *v = if is_velocity { value } else { old + h * value };
-                    // Work of the reaction that enforces the motion.
-                    let reaction = m * (*v - old) / h - force;
-                    self.boundary_work += reaction * 0.5 * (old + *v) * h;
-                    self.interaction_work += internal * 0.5 * (old + *v) * h;
-                    continue;
+        let e = &mut self.model.elements;
+        let (mass, inertia) = (&e.mass, &e.inertia);
+        let (forces, viscous, bc_of, bc_values) = (&self.forces, &self.viscous, &self.bc_of, &self.bc_values);
+        let (absorb_c, absorb_drive) = (&self.absorb_c, &self.absorb_drive);
+        // Per chunk of elements: damping, radiated, boundary and interaction work, summed in chunk
+        // order afterwards so that the books are the same for any thread count.
+        self.kick_sums.resize(e.len().div_ceil(KICK_CHUNK), [0.0; 4]);
+        e.velocity
+            .par_chunks_mut(KICK_CHUNK)
+            .zip(e.angular_velocity.par_chunks_mut(KICK_CHUNK))
+            .zip(self.kick_sums.par_iter_mut())
+            .enumerate()
+            .for_each(|(chunk, ((velocity, spin), sums))| {
+                *sums = [0.0; 4];
+                for (k, (vel, om)) in velocity.iter_mut().zip(spin.iter_mut()).enumerate() {
+                    let i = chunk * KICK_CHUNK + k;
+                    for d in 0..3 {
+                        let (m, internal, weight, visc, v) = if d < 2 {
+                            (mass[i], forces.translation[i][d], mass[i] * g[d], viscous.translation[i][d], &mut vel[d])
+                        } else {
+                            (inertia[i], forces.rotation[i], 0.0, viscous.rotation[i], &mut *om)
+                        };
+                        let force = internal + weight;
+                        let old = *v;
+                        let c = bc_of[i][d];
+                        if c != NO_BC {
+                            let (is_velocity, value) = bc_values[c as usize];
+                            *v = if is_velocity { value } else { old + h * value };
+                            // Work of the reaction that enforces the motion.
+                            let reaction = m * (*v - old) / h - force;
+                            sums[2] += reaction * 0.5 * (old + *v) * h;
+                            sums[3] += internal * 0.5 * (old + *v) * h;
+                            continue;
+                        }
+                        let (dashpot, drive) = if d < 2 { (absorb_c[i][d], absorb_drive[i][d]) } else { (0.0, 0.0) };
+                        let local = -kappa * force.abs() * old.signum();
+                        // Mass damping and boundary dashpots are taken implicitly (stable for any α, c).
+                        let damp = 0.5 * h * (alpha + dashpot / m);
+                        let new = (old * (1.0 - damp) + h * (force + local + visc + drive) / m) / (1.0 + damp);
+                        let mean = 0.5 * (old + new);
+                        sums[0] += (alpha * m * mean - local - visc) * mean * h;
+                        sums[1] += dashpot * mean * mean * h;
+                        sums[2] += drive * mean * h;
+                        sums[3] += internal * mean * h;
+                        *v = new;
+                    }
                 }
-                let (dashpot, drive) = if d < 2 { (self.absorb_c[i][d], self.absorb_drive[i][d]) } else { (0.0, 0.0) };
-                let local = -kappa * force.abs() * old.signum();
-                // Mass damping and boundary dashpots are taken implicitly (stable for any α, c).
-                let damp = 0.5 * h * (alpha + dashpot / m);
-                let new = (old * (1.0 - damp) + h * (force + local + viscous + drive) / m) / (1.0 + damp);
-                let mean = 0.5 * (old + new);
-                self.damping_dissipated += (alpha * m * mean - local - viscous) * mean * h;
-                self.radiated += dashpot * mean * mean * h;
-                self.boundary_work += drive * mean * h;
-                self.interaction_work += internal * mean * h;
-                *v = new;
-            }
+            });
+        for s in &self.kick_sums {
+            self.damping_dissipated += s[0];
+            self.radiated += s[1];
+            self.boundary_work += s[2];
+            self.interaction_work += s[3];
         }
     }
 
@@ -393,10 +422,8 @@ impl Simulation {
         self.kick(0.5 * dt, self.time + 0.5 * dt);
         {
             let e = &mut self.model.elements;
-            for i in 0..e.len() {
-                e.position[i] = add(e.position[i], scale(e.velocity[i], dt));
-                e.rotation[i] += dt * e.angular_velocity[i];
-            }
+            e.position.par_iter_mut().zip(&e.velocity).for_each(|(x, v)| *x = add(*x, scale(*v, dt)));
+            e.rotation.par_iter_mut().zip(&e.angular_velocity).for_each(|(r, w)| *r += dt * w);
             for w in &mut self.model.walls {
                 w.a = add(w.a, scale(w.velocity, dt));
                 w.b = add(w.b, scale(w.velocity, dt));
@@ -418,24 +445,24 @@ impl Simulation {
 
     fn check_stability(&self) -> Result<()> {
         let e = &self.model.elements;
-        for i in 0..e.len() {
+        let dt = self.dt;
+        let bad = |i: usize| {
             let (p, v) = (e.position[i], e.velocity[i]);
             let finite = p[0].is_finite() && p[1].is_finite() && v[0].is_finite() && v[1].is_finite() && e.angular_velocity[i].is_finite();
-            if !finite {
-                return Err(Error::Unstable { step: self.step, time: self.time, element: i, what: "position or velocity is not finite".into() });
-            }
-            let (dt, r) = (self.dt, e.radius[i]);
-            if (v[0] * v[0] + v[1] * v[1]) * dt * dt > r * r {
-                let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * dt;
-                return Err(Error::Unstable {
-                    step: self.step,
-                    time: self.time,
-                    element: i,
-                    what: format!("moved {travel:.3e} m in one step, more than its radius {r:.3e} m"),
-                });
-            }
-        }
-        Ok(())
+            !finite || (v[0] * v[0] + v[1] * v[1]) * dt * dt > e.radius[i] * e.radius[i]
+        };
+        // The first offending element, whatever the thread count.
+        let Some(i) = (0..e.len()).into_par_iter().find_first(|&i| bad(i)) else {
+            return Ok(());
+        };
+        let v = e.velocity[i];
+        let what = if !(v[0].is_finite() && v[1].is_finite() && e.position[i][0].is_finite() && e.position[i][1].is_finite() && e.angular_velocity[i].is_finite()) {
+            "position or velocity is not finite".to_string()
+        } else {
+            let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * dt;
+            format!("moved {travel:.3e} m in one step, more than its radius {:.3e} m", e.radius[i])
+        };
+        Err(Error::Unstable { step: self.step, time: self.time, element: i, what })
     }
 
     /// Energy terms now.
