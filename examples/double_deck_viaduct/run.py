@@ -9,7 +9,6 @@ Writes collapse.gif, drift.png, cracks.png and viaduct.json into --out.
 """
 
 import argparse
-import csv
 import json
 import time
 import xml.etree.ElementTree as ET
@@ -25,6 +24,8 @@ from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 import exdem  # noqa: E402
+import exdem.motion  # noqa: E402
+import exdem.post  # noqa: E402
 
 SPAN, H1, H2 = 9.0, 6.0, 12.0  # column spacing, heights of the deck beam axes (m)
 D, D_DECK = 0.8, 1.0  # section depth of the columns and of the deck beams (m); model depth = D
@@ -129,12 +130,6 @@ history_interval = 0.005
 """
 
 
-def read_csv(path: Path) -> dict:
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    return {k: [r[k] for r in rows] if k == "stage" else np.array([float(r[k]) for r in rows]) for k in rows[0]}
-
-
 def read_frames(out: Path):
     """Times, positions and radii of every VTK frame of the run."""
     import vtk
@@ -188,9 +183,9 @@ def main():
     summary = exdem.run(case(args.rows, args.pga, args.start, args.duration, GRAVITY_TIME), run_dir, progress=False)
     engine_wall = time.perf_counter() - wall
 
-    energy = read_csv(run_dir / "energy.csv")
-    sensors = {n: read_csv(run_dir / f"sensor_{n}.csv") for n in ("base", "lower", "upper")}
-    shake = np.array([s == "1" for s in energy["stage"]])  # stages are numbered in energy.csv: gravity 0, shake 1
+    energy = np.genfromtxt(run_dir / "energy.csv", delimiter=",", names=True)
+    sensors = {n: exdem.post.read_sensor(run_dir / f"sensor_{n}.csv") for n in ("base", "lower", "upper")}
+    shake = energy["stage"] == 1  # stages are numbered in energy.csv: gravity 0, shake 1
     gravity_end = float(energy["time"][shake][0])
     t0 = GRAVITY_TIME  # the record's delay: the model stands still under gravity until then
     base, lower, upper = (sensors[n] for n in ("base", "lower", "upper"))
@@ -259,7 +254,7 @@ def main():
         "gravity_stage_s": gravity_end,
         "unbalanced_ratio_after_gravity": summary["stages"][0].get("unbalanced_ratio"),
         "collapse_time_s": collapse_time,
-        "collapse_criterion": "upper deck mean vertical displacement below -3 m (half a storey) after gravity",
+        "collapse_criterion": "upper deck mean vertical displacement below -3 m (half a storey), relative to the record start",
         "damage_onset_s": onset,
         "damage_onset_criterion": "10 % of the links broken",
         "peak_drift_lower_before_onset": peak(drift1, onset),
