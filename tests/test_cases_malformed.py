@@ -95,3 +95,10 @@ def test_misspelt_key_suggests_the_right_one(cli, tmp_path):
 def test_missing_case_file_is_a_clear_error(cli, tmp_path):
     r = cli("check", tmp_path / "nope.toml")
     assert r.returncode == 2 and "not found" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_elements_starting_inside_a_wall_are_an_error(cli, tmp_path):
+    path = tmp_path / "inside.toml"
+    path.write_text(edit("from = [-1, 0]\nto = [2, 0]", "from = [-1, 0.02]\nto = [2, 0.02]"))
+    r = cli("check", path)
+    assert r.returncode == 2 and "wall[floor]" in r.stderr and "overlaps it by" in r.stderr, r.stderr

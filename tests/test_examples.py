@@ -25,3 +25,12 @@ def test_portal_frame_cases_build_and_step():
         sim = exdem.Simulation(module.case(4, loading, 0.01))
         sim.step(10)
         assert sim.n > 100
+
+
+def test_viaduct_case_builds_and_steps():
+    spec = importlib.util.spec_from_file_location("viaduct", ROOT / "examples" / "double_deck_viaduct" / "run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    sim = exdem.Simulation(module.case(3, 5.0, 4.0, 1.0, 0.5))
+    sim.step(10)
+    assert sim.n > 300

@@ -11,7 +11,6 @@ Writes collapse.gif, drift.png, cracks.png and viaduct.json into --out.
 import argparse
 import json
 import time
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import matplotlib
@@ -130,26 +129,8 @@ history_interval = 0.005
 """
 
 
-def read_frames(out: Path):
-    """Times, positions and radii of every VTK frame of the run."""
-    import vtk
-    from vtk.util.numpy_support import vtk_to_numpy
-
-    frames = []
-    for entry in ET.parse(out / "elements.pvd").getroot().iter("DataSet"):
-        reader = vtk.vtkXMLPolyDataReader()
-        reader.SetFileName(str(out / entry.get("file")))
-        reader.Update()
-        poly = reader.GetOutput()
-        # Points hold element centres and nothing else: line cells reuse them.
-        radius = vtk_to_numpy(poly.GetPointData().GetArray("radius"))
-        points = vtk_to_numpy(poly.GetPoints().GetData())[: len(radius), :2]
-        frames.append((float(entry.get("timestep")), points, radius))
-    return frames
-
-
 def animate(run_dir: Path, start: float, path: Path, broken) -> None:
-    frames = [f for f in read_frames(run_dir) if f[0] >= start - 1e-9]
+    frames = [(t, x, f["radius"]) for t, x, f in exdem.post.read_frames(run_dir) if t >= start - 1e-9]
     fig, ax = plt.subplots(figsize=(5.2, 5.6), constrained_layout=True)
 
     def draw(k):

@@ -18,32 +18,13 @@ import numpy as np  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 
 import exdem  # noqa: E402
-from exdem.post import post, read_sensor  # noqa: E402
+from exdem.post import post, read_frames, read_sensor  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 
 
-def read_frames(out: Path):
-    """Times and (positions, displacements) of every VTK frame of a run."""
-    import xml.etree.ElementTree as ET
-
-    import vtk
-    from vtk.util.numpy_support import vtk_to_numpy
-
-    frames = []
-    for entry in ET.parse(out / "elements.pvd").getroot().iter("DataSet"):
-        reader = vtk.vtkXMLPolyDataReader()
-        reader.SetFileName(str(out / entry.get("file")))
-        reader.Update()
-        poly = reader.GetOutput()
-        points = vtk_to_numpy(poly.GetPoints().GetData())[:, :2]
-        u = vtk_to_numpy(poly.GetPointData().GetArray("displacement"))[:, :2]
-        frames.append((float(entry.get("timestep")), points, u))
-    return frames
-
-
 def animate(out: Path, start: float, path: Path) -> None:
-    frames = [f for f in read_frames(out) if f[0] >= start]
+    frames = [(t, x, f["displacement"]) for t, x, f in read_frames(out, ("displacement",)) if t >= start]
     base = frames[0][1] - frames[0][2]
     ref = frames[0][2]
     scale = max(np.abs(f[2][:, 0] - ref[:, 0]).max() for f in frames) or 1.0

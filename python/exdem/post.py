@@ -240,3 +240,31 @@ def _drifts(run_dir: Path, out: Path, start: float, figures: bool) -> list[Path]
         plt.close(fig)
         written.append(path)
     return written
+
+
+def read_frames(run_dir, fields=("radius",)) -> list[tuple[float, np.ndarray, dict]]:
+    """Every VTK frame of a run (from ``elements.pvd``): ``(time, centres (n, 2), {field: array})``
+    with the requested point fields (vectors as (n, 2)). Needs the ``vtk`` package."""
+    import xml.etree.ElementTree as ET
+
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    run_dir = Path(run_dir)
+    frames = []
+    for entry in ET.parse(run_dir / "elements.pvd").getroot().iter("DataSet"):
+        reader = vtk.vtkXMLPolyDataReader()
+        reader.SetFileName(str(run_dir / entry.get("file")))
+        reader.Update()
+        poly = reader.GetOutput()
+        data = poly.GetPointData()
+        values = {}
+        for name in fields:
+            array = data.GetArray(name)
+            if array is None:
+                raise InputError(f"{run_dir / entry.get('file')}: no point field {name!r}")
+            a = vtk_to_numpy(array)
+            values[name] = a[:, :2] if a.ndim == 2 else a
+        points = vtk_to_numpy(poly.GetPoints().GetData())[:, :2]
+        frames.append((float(entry.get("timestep")), points, values))
+    return frames

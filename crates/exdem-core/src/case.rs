@@ -999,6 +999,18 @@ impl CaseFile {
             model.walls.push(Wall { name: w.name.clone(), a: w.from, b: w.to, material, velocity: w.velocity, active: true });
         }
         model.check_walls()?;
+        // An element that starts deep inside a wall would be shot out of it by a huge contact force.
+        for w in &model.walls {
+            let e = &model.elements;
+            if let Some(i) = (0..e.len()).find(|&i| e.radius[i] - crate::contact::wall_distance(w, e.position[i]) > 0.1 * e.radius[i]) {
+                let overlap = e.radius[i] - crate::contact::wall_distance(w, e.position[i]);
+                return Err(Error::input(
+                    format!("wall[{}]", w.name),
+                    format!("{:?}–{:?}", w.a, w.b),
+                    format!("element {i} at ({:.4}, {:.4}) overlaps it by {overlap:.4} m at set-up, more than 10 % of its radius {:.4} m; move the wall or the elements", e.position[i][0], e.position[i][1], e.radius[i]),
+                ));
+            }
+        }
 
         for g in &self.group {
             let at = format!("group[{}]", g.name);
