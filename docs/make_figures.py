@@ -166,6 +166,7 @@ def _(r, ax):
     ax.set_title(f"Gravity stage: σ_zz within {w[0] * 100:.2f} %, K0 within {w[1] * 100:.2f} %")
 
 WAVE_VARIANTS = ["small strain", "corotational"]
+GRADIENTS = ["corrected", "cell", "paper"]
 
 
 @plot("wave.patch")
@@ -174,14 +175,14 @@ def _(r, ax):
     names = []
     for k in range(len(s["variant"])):
         v = int(s["variant"][k])
-        names.append(f"{WAVE_VARIANTS[v // 4]}\n{'paper' if v % 4 >= 2 else 'corrected'} grad\n{'paper' if v % 2 else 'cons.'} force")
+        names.append(f"{WAVE_VARIANTS[v // 6]}\n{GRADIENTS[v % 6 // 2]} grad\n{'paper' if v % 2 else 'cons.'} force")
     x = np.arange(len(names))
     ax.bar(x - 0.2, np.maximum(s["stress_error"], 1e-17), 0.4, label="stress error (relative)")
     ax.bar(x + 0.2, np.maximum(s["interior_force"], 1e-17), 0.4, label="interior force / |σ| r l")
     ax.axhline(1e-10, color="r", ls=":", label="1e-10")
     ax.set_yscale("log")
     ax.set_xticks(x, names, fontsize=6)
-    ax.set_title(f"Patch test, random packing: stress error {r['error']:.1e} (corrected gradient)")
+    ax.set_title(f"Patch test, random packing: worst of stress error and interior force {r['error']:.1e} (cell gradient)", fontsize=9)
     ax.legend(fontsize=7)
 
 
@@ -246,7 +247,7 @@ def _(r, ax):
     ax.set_xlabel("step")
     ax.set_ylabel("largest displacement per window (m)")
     w = s["omega_ratio"]
-    ax.set_title(f"Noisy block: growth {r['measured']:.2f}; checkerboard ω/ω_max {w[0]:.0e} → {w[1]:.2f}", fontsize=9)
+    ax.set_title(f"Noisy block: growth {r['measured']:.2f}; checkerboard ω/ω_max: corrected {w[0]:.0e}, cell {w[1]:.2f}, cell + α {w[2]:.2f}", fontsize=8)
     ax.legend()
 
 

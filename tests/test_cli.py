@@ -37,9 +37,7 @@ def test_verify_unknown_id_is_an_error(cli):
 
 # Targets measured and not met, each with its reason (docs/verification.md). The test fails if
 # any other case fails, and also if one of these starts passing, so the list stays true.
-KNOWN_UNMET = {
-    "wave.speeds": "random packings: the conservative form is not divergence-consistent, P speed 14-27 % slow",
-}
+KNOWN_UNMET: dict[str, str] = {}
 
 
 def test_verify_all_cases_pass(cli):

@@ -228,7 +228,7 @@ impl Default for LawsSpec {
 pub struct ElasticWaveSpec {
     #[serde(default = "yes")]
     pub enabled: bool,
-    #[serde(default = "corrected")]
+    #[serde(default = "cell_gradient")]
     pub gradient: Gradient,
     #[serde(default = "conservative")]
     pub force: ForceForm,
@@ -246,8 +246,8 @@ pub struct ElasticWaveSpec {
     pub regions: Option<Vec<String>>,
 }
 
-fn corrected() -> Gradient {
-    Gradient::Corrected
+fn cell_gradient() -> Gradient {
+    Gradient::Cell
 }
 fn conservative() -> ForceForm {
     ForceForm::Conservative
@@ -351,6 +351,18 @@ pub struct LinksSpec {
     /// Link pairs whose gap is ≤ gap_tolerance · (r_i + r_j) at set-up.
     #[serde(default = "gap_tolerance")]
     pub gap_tolerance: f64,
+    /// Which pairs to link: by the gap tolerance, or every pair whose power cells share a face
+    /// (the continuum's neighbours, whatever the gaps of a random packing).
+    #[serde(default)]
+    pub rule: LinkRule,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkRule {
+    #[default]
+    Gap,
+    Power,
 }
 
 fn gap_tolerance() -> f64 {
@@ -1025,7 +1037,10 @@ impl CaseFile {
             if !(l.gap_tolerance >= 0.0 && l.gap_tolerance < 1.0) {
                 return Err(Error::input("links.gap_tolerance", l.gap_tolerance, "must be in [0, 1) (a fraction of r_i + r_j)"));
             }
-            model.links = Links::build(&model.elements, l.gap_tolerance);
+            model.links = match l.rule {
+                LinkRule::Gap => Links::build(&model.elements, l.gap_tolerance),
+                LinkRule::Power => Links::power(&model.elements),
+            };
         }
 
         let rmin = model.elements.radius.iter().cloned().fold(f64::INFINITY, f64::min);

@@ -16,6 +16,7 @@ pub mod members;
 pub mod model;
 pub mod output;
 pub mod packing;
+pub mod power;
 pub mod case;
 pub mod run;
 pub mod simulation;

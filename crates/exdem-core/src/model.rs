@@ -136,6 +136,12 @@ impl Links {
         Links::from_pairs(elements, pairs)
     }
 
+    /// Link every pair whose power cells share a face (crate::power): a continuum's links,
+    /// independent of the gaps of a random packing.
+    pub fn power(elements: &Elements) -> Links {
+        Links::from_pairs(elements, crate::power::neighbours(elements, &vec![true; elements.len()]))
+    }
+
     pub fn from_pairs(elements: &Elements, mut pairs: Vec<[u32; 2]>) -> Links {
         pairs.sort_unstable();
         let n = elements.len();

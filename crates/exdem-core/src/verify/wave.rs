@@ -55,17 +55,15 @@ pub(crate) enum Packing {
     Random,
 }
 
-/// Gap tolerance that links a random packing into stars of about six.
-pub(crate) const RANDOM_GAP: f64 = 0.25;
-
-/// A block [0, w] × [0, h] of elements of mean radius r with cell areas and links.
+/// A block [0, w] × [0, h] of elements of mean radius r with cell areas and links (touching
+/// neighbours of the hexagonal packing; power-cell neighbours of the random one).
 pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed: u64) -> Result<Model> {
     let domain = Polygon::rectangle(0.0, 0.0, w, h);
-    let (discs, gap) = match packing {
-        Packing::Hexagonal => (packing::lattice(&domain, Lattice::Hexagonal, r), 0.01),
+    let discs = match packing {
+        Packing::Hexagonal => packing::lattice(&domain, Lattice::Hexagonal, r),
         Packing::Random => {
             let spec = RandomSpec { rmin: 0.6 * r, rmax: 1.4 * r, distribution: RadiusDistribution::Uniform, porosity: 0.3, seed, overlap_tolerance: 1e-3 };
-            (packing::random(&domain, &spec), RANDOM_GAP)
+            packing::random(&domain, &spec)
         }
     };
     let discs: Vec<Disc> = discs.map_err(|e| Error::input("packing", format!("{packing:?}"), e))?;
@@ -75,7 +73,10 @@ pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed:
     for (d, a) in discs.iter().zip(areas) {
         model.elements.push([d.x, d.z], d.r, a, 0, 0, rho, 1.0);
     }
-    model.links = Links::build(&model.elements, gap);
+    model.links = match packing {
+        Packing::Hexagonal => Links::build(&model.elements, 0.01),
+        Packing::Random => Links::power(&model.elements),
+    };
     Ok(model)
 }
 
@@ -140,11 +141,13 @@ fn patch() -> Result<CaseResult> {
     let (lam, mu) = (mat.lame_lambda(crate::material::Plane::Strain), mat.shear_modulus());
     let mut model = block(mat, Packing::Random, w, h, r, 3)?;
     let inner = interior(&model, 5.0 * r);
+    // The surface's traction reaches about three rings in (the cell gradient's two-ring stencil).
+    let deep = interior(&model, 10.0 * r);
     let g = [2e-4, -1e-4, 3e-4, -1.5e-4];
     let f = [1.0 + g[0], g[1], g[2], 1.0 + g[3]];
     deform(&mut model, f);
     let mut worst_stress = [0.0f64; 2];
-    let mut worst_force: f64 = 0.0;
+    let (mut worst_force, mut corrected_force) = (0.0f64, 0.0f64);
     let (mut labels, mut stress_err, mut force_err) = (vec![], vec![], vec![]);
     for (k, corotational) in [false, true].into_iter().enumerate() {
         let exact = if corotational {
@@ -154,42 +157,46 @@ fn patch() -> Result<CaseResult> {
             [lam * tr + 2.0 * mu * g[0], lam * tr + 2.0 * mu * g[3], mu * (g[1] + g[2])]
         };
         let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for gradient in [Gradient::Corrected, Gradient::Paper] {
+        for gradient in [Gradient::Corrected, Gradient::Cell, Gradient::Paper] {
             for form in [ForceForm::Conservative, ForceForm::Paper] {
                 let mut l = law(&model, gradient, form, 0.1, corotational);
                 let fo = forces(&mut l, &model);
                 let state = l.state();
                 let se = inner.iter().filter(|&&i| l.stars().continuum[i]).map(|&i| (0..3).map(|c| (state[i].stress[c] - exact[c]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max) / scale;
                 // Working force: the stress on one element's side, |σ| r l.
-                let fe = inner.iter().map(|&i| norm(fo.translation[i])).fold(0.0, f64::max) / (scale * r * model.depth);
-                if gradient == Gradient::Corrected {
+                let fe = deep.iter().map(|&i| norm(fo.translation[i])).fold(0.0, f64::max) / (scale * r * model.depth);
+                if gradient != Gradient::Paper {
                     worst_stress[k] = worst_stress[k].max(se);
-                    if form == ForceForm::Conservative {
-                        worst_force = worst_force.max(fe);
-                    }
                 }
-                labels.push((k * 4 + (gradient == Gradient::Paper) as usize * 2 + (form == ForceForm::Paper) as usize) as f64);
+                if form == ForceForm::Conservative && gradient == Gradient::Cell {
+                    worst_force = worst_force.max(fe);
+                }
+                if form == ForceForm::Conservative && gradient == Gradient::Corrected {
+                    corrected_force = corrected_force.max(fe);
+                }
+                labels.push((k * 6 + gradient as usize * 2 + (form == ForceForm::Paper) as usize) as f64);
                 stress_err.push(se);
                 force_err.push(fe);
             }
         }
     }
-    let measured = worst_stress[0].max(worst_stress[1]);
+    let measured = worst_stress[0].max(worst_stress[1]).max(worst_force);
     // The same strain on a hexagonal block, whose stars are centrosymmetric.
     let mut hex = block(material(0.3), Packing::Hexagonal, w, h, r, 0)?;
-    let hex_inner = interior(&hex, 5.0 * r);
+    let hex_inner = interior(&hex, 10.0 * r);
     deform(&mut hex, f);
-    let mut l = law(&hex, Gradient::Corrected, ForceForm::Conservative, 0.1, false);
+    let mut l = law(&hex, Gradient::Cell, ForceForm::Conservative, 0.1, false);
     let fo = forces(&mut l, &hex);
     let scale = l.state().iter().map(|s| s.stress[0].abs()).fold(0.0, f64::max);
     let hex_force = hex_inner.iter().map(|&i| norm(fo.translation[i])).fold(0.0, f64::max) / (scale * r * hex.depth);
     Ok(result(
         "wave.patch",
         &format!(
-            "largest relative stress error over interior elements of a random polydisperse packing ({} elements) under a homogeneous F, corrected gradient, small-strain and corotational; largest interior force of the conservative form / (|σ| r l): random packing {:.2e} (NOT zero: the form is not divergence-consistent on irregular stars), hexagonal packing {:.2e}",
+            "largest of: the relative stress error over interior elements (5 r from the outline) of a random polydisperse packing ({} elements, power-cell links) under a homogeneous F, corrected and cell gradients, small-strain and corotational; the largest force / (|σ| r l) on elements 10 r inside, conservative form with the cell gradient ({:.2e}; hexagonal packing {:.2e}; the corrected gradient, not divergence-consistent on irregular stars, leaves {:.2})",
             model.elements.len(),
             worst_force,
-            hex_force
+            hex_force,
+            corrected_force
         ),
         "Hooke's law of the imposed strain (corotational: Biot strain of the polar decomposition)",
         0.0,

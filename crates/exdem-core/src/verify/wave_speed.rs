@@ -6,7 +6,7 @@ use super::wave::{block, material, xorshift, Packing};
 use super::{relative, result, Case, CaseResult};
 use crate::boundary::{BoundaryCondition, Prescription};
 use crate::error::Result;
-use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, DEFAULT_HOURGLASS};
+use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, Gradient, DEFAULT_HOURGLASS};
 use crate::laws::{Dofs, Interaction};
 use crate::model::{dof, Model};
 use crate::simulation::Simulation;
@@ -35,7 +35,7 @@ fn hold(name: &str, elements: Vec<u32>, dofs: u8) -> BoundaryCondition {
 
 /// ω of the zone-boundary (checkerboard) mode k·a1 = k·a2 = π of a hexagonal lattice, over the
 /// interior of a block where the stencil is complete, as a fraction of the block's ω_max.
-fn checkerboard_frequency(alpha: f64) -> Result<f64> {
+fn checkerboard_frequency(gradient: Gradient, alpha: f64) -> Result<f64> {
     let r = 0.05;
     let model = block(material(0.3), Packing::Hexagonal, 60.0 * r, 52.0 * r, r, 0)?;
     let e = &model.elements;
@@ -49,7 +49,7 @@ fn checkerboard_frequency(alpha: f64) -> Result<f64> {
         let sign = if (n1 + row).rem_euclid(2) == 0 { 1.0 } else { -1.0 };
         v.translation[i] = [sign * 0.6, sign * 0.8];
     }
-    let params = ElasticWaveParams { hourglass: alpha, corotational: false, ..Default::default() };
+    let params = ElasticWaveParams { gradient, hourglass: alpha, corotational: false, ..Default::default() };
     let law = ElasticWave::new(&model, params.clone());
     let mut y = Dofs::zeros(n);
     law.add_stiffness_product(&model, &v, &mut y);
@@ -79,7 +79,11 @@ fn hourglass() -> Result<CaseResult> {
         })
         .collect();
     let free: Vec<usize> = (0..n).filter(|i| !ring.contains(&(*i as u32))).collect();
-    let (w_plain, w_hg) = (checkerboard_frequency(0.0)?, checkerboard_frequency(DEFAULT_HOURGLASS)?);
+    // The one-ring corrected gradient cannot see the checkerboard; the cell gradient's two-ring
+    // stencil partly does.
+    let w_plain = checkerboard_frequency(Gradient::Corrected, 0.0)?;
+    let w_cell = checkerboard_frequency(Gradient::Cell, 0.0)?;
+    let w_hg = checkerboard_frequency(Gradient::Cell, DEFAULT_HOURGLASS)?;
     // Noise in the velocity of every free element; track the largest displacement.
     let run = |alpha: f64, steps: usize| -> Result<Vec<f64>> {
         let params = ElasticWaveParams { hourglass: alpha, ..Default::default() };
@@ -112,7 +116,7 @@ fn hourglass() -> Result<CaseResult> {
     Ok(result(
         "wave.hourglass",
         &format!(
-            "growth of the largest displacement (last tenth / first tenth) over {steps} steps from a noisy velocity field in a hexagonal block with a fixed outer ring, hourglass α = 0.1 (α = 0: {g_without:.2} over {} steps); checkerboard (k·a1 = k·a2 = π) frequency / ω_max over the interior: α = 0 {w_plain:.2e} (zero-energy mode), α = 0.1 {w_hg:.3}",
+            "growth of the largest displacement (last tenth / first tenth) over {steps} steps from a noisy velocity field in a hexagonal block with a fixed outer ring, hourglass α = 0.1 (α = 0: {g_without:.2} over {} steps); checkerboard (k·a1 = k·a2 = π) frequency / ω_max over the interior: corrected gradient, α = 0 {w_plain:.2e} (zero-energy mode); cell gradient α = 0 {w_cell:.3}, α = 0.1 {w_hg:.3}",
             steps / 10,
         ),
         "an undamped linear system with no zero-energy mode stays bounded (energy conservation)",
@@ -121,7 +125,7 @@ fn hourglass() -> Result<CaseResult> {
         // Both halves must hold: the mode is zero-energy without control, and does not grow with it.
         if w_plain < 1e-6 && w_hg > 0.01 { g_with - 1.0 } else { f64::INFINITY },
         1.0,
-        vec![("with".into(), with), ("without".into(), without), ("omega_ratio".into(), vec![w_plain, w_hg])],
+        vec![("with".into(), with), ("without".into(), without), ("omega_ratio".into(), vec![w_plain, w_cell, w_hg])],
     ))
 }
 
@@ -149,12 +153,12 @@ fn zero_crossings(sim: &mut Simulation, steps: usize, q: impl Fn(&Simulation) ->
 /// `plane`: the other displacement component of every element held (plane-wave kinematics, no
 /// boundary layer); else only the top and bottom elements (rollers).
 fn standing_wave(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool) -> Result<(f64, f64, f64)> {
-    standing_wave_sized(packing, nu, c, modes, plane, 0.01)
+    standing_wave_sized(packing, nu, c, modes, plane, 0.01, 12.0)
 }
 
-/// The same on a 1.6 m strip of elements of radius r, 12 r high.
-fn standing_wave_sized(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool, r: f64) -> Result<(f64, f64, f64)> {
-    let (w, h, alpha) = (1.6, 12.0 * r, DEFAULT_HOURGLASS);
+/// The same on a 1.6 m strip of elements of radius r, `rows` r high.
+fn standing_wave_sized(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool, r: f64, rows: f64) -> Result<(f64, f64, f64)> {
+    let (w, h, alpha) = (1.6, rows * r, DEFAULT_HOURGLASS);
     let model = block(material(nu), packing, w, h, r, 21)?;
     let e = &model.elements;
     let bottom = (0..e.len()).map(|i| e.reference[i][1] - e.radius[i]).fold(f64::INFINITY, f64::min);
@@ -195,10 +199,12 @@ fn speeds() -> Result<CaseResult> {
     let (mut label, mut measured, mut error) = (vec![], vec![], vec![]);
     let mut worst: (f64, f64, f64) = (0.0, 0.0, 0.0);
     let mut rows = Vec::new();
-    for (p, packing) in [Packing::Hexagonal, Packing::Random].into_iter().enumerate() {
+    // The random strip is 48 radii high: its rough free surfaces soften a thinner one (ν = 0.45,
+    // P: 1.6 % slow at 12 radii, 1.3 % at 24, 0.5 % at 48).
+    for (p, (packing, height)) in [(Packing::Hexagonal, 12.0), (Packing::Random, 48.0)].into_iter().enumerate() {
         for (k, nu) in [0.0, 0.25, 0.33, 0.45].into_iter().enumerate() {
             for c in 0..2 {
-                let (v, c0, _) = standing_wave(packing, nu, c, 1.0, true)?;
+                let (v, c0, _) = standing_wave_sized(packing, nu, c, 1.0, true, 0.01, height)?;
                 let err = relative(v, c0);
                 if err >= worst.2 {
                     worst = (c0, v, err);
@@ -221,7 +227,7 @@ fn speeds() -> Result<CaseResult> {
     let rollers: Vec<f64> = (0..2).map(|c| standing_wave(Packing::Hexagonal, 0.25, c, 1.0, false).map(|(v, c0, _)| v / c0)).collect::<Result<_>>()?;
     Ok(result(
         "wave.speeds",
-        &format!("largest relative error of P and S speeds (free–free standing wave over a 1.6 m strip, 160 elements per wavelength, plane-wave kinematics: the other displacement component held, conservative form, corrected gradient, α = 0.1; speed / theory: {})", rows.join(", ")),
+        &format!("largest relative error of P and S speeds (free–free standing wave over a 1.6 m strip 12 radii (hexagonal) or 48 radii (random) high, 160 elements per wavelength, plane-wave kinematics: the other displacement component held, conservative form, cell gradient, α = 0.1; speed / theory: {})", rows.join(", ")),
         "plane-strain theory √((λ+2μ)/ρ), √(μ/ρ)",
         worst.0,
         worst.1,
@@ -236,7 +242,7 @@ fn speeds() -> Result<CaseResult> {
 fn convergence() -> Result<CaseResult> {
     let (mut size, mut err) = (vec![], vec![]);
     for r in [0.04, 0.02, 0.01, 0.005] {
-        let (v, c0, _) = standing_wave_sized(Packing::Hexagonal, 0.25, 0, 4.0, true, r)?;
+        let (v, c0, _) = standing_wave_sized(Packing::Hexagonal, 0.25, 0, 4.0, true, r, 12.0)?;
         size.push(2.0 * r);
         err.push(relative(v, c0));
     }
@@ -429,15 +435,8 @@ mod tests {
     fn wave_hourglass() {
         check("wave.hourglass");
     }
-    /// The registered case also covers the random packing, where the target is not met (see
-    /// docs/verification.md); this test holds the hexagonal half to it.
     #[test]
-    fn speeds_on_the_hexagonal_packing_are_within_one_percent() {
-        {
-            let hex: Vec<_> = (0..2).flat_map(|c| [0.0, 0.45].map(|nu| super::standing_wave(super::Packing::Hexagonal, nu, c, 1.0, true).unwrap())).collect();
-            for (v, c0, _) in hex {
-                assert!((v / c0 - 1.0).abs() < 0.01, "speed ratio {}", v / c0);
-            }
-        }
+    fn wave_speeds() {
+        check("wave.speeds");
     }
 }

@@ -32,6 +32,10 @@ pub use star::Stars;
 pub enum Gradient {
     /// g_ij = K_i⁻¹ d_ij.
     Corrected,
+    /// The corrected gradient averaged over the element's power cell: ∇u_i = (1/A_i) ∮ u ⊗ n ds
+    /// with u on each face from the corrected gradients of both elements. Exact for linear
+    /// fields, and the faces are shared, so a uniform stress puts no force on an interior element.
+    Cell,
     /// g_ij = c_i d_ij / ρ_ij² (the paper's sum of one-sided differences).
     Paper,
 }
@@ -78,7 +82,7 @@ pub struct ElasticWaveParams {
 impl Default for ElasticWaveParams {
     fn default() -> Self {
         ElasticWaveParams {
-            gradient: Gradient::Corrected,
+            gradient: Gradient::Cell,
             force: ForceForm::Conservative,
             modulus: PaperModulus::PWave,
             hourglass: DEFAULT_HOURGLASS,
@@ -133,6 +137,8 @@ const CHUNK: usize = 1024;
 pub struct ElasticWave {
     params: ElasticWaveParams,
     stars: Stars,
+    /// The face of each link (cell gradient only).
+    faces: Vec<crate::power::Face>,
     /// A_i l.
     weight: Vec<f64>,
     lambda: Vec<f64>,
@@ -143,12 +149,36 @@ pub struct ElasticWave {
     strength: Vec<[f64; 3]>,
     /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
     held: Vec<bool>,
-    kinematics: Vec<Kinematics>,
-    local: Vec<Local>,
+    work: Work,
     elastic: f64,
     /// Buffers of the stiffness product, kept so that stiffness-proportional damping, which needs
     /// the product every step, allocates nothing in the step loop.
-    product_scratch: std::sync::Mutex<(Vec<Kinematics>, Vec<Local>, Vec<Vec2>)>,
+    product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
+}
+
+/// The per-element state of one force evaluation.
+#[derive(Default)]
+struct Work {
+    kin: Vec<Kinematics>,
+    local: Vec<Local>,
+    /// The gradient H_i the stress comes from (the star gradient, or the cell gradient).
+    cell: Vec<[f64; 4]>,
+    /// Cell gradient only: the corrected gradient G_i (stage 1a) and the adjoint T_i = ∂W/∂G_i
+    /// (stage 2a).
+    corrected: Vec<[f64; 4]>,
+    adjoint: Vec<[f64; 4]>,
+}
+
+impl Work {
+    fn resize(&mut self, n: usize, cell: bool) {
+        self.kin.resize(n, Kinematics::default());
+        self.local.resize(n, Local::default());
+        self.cell.resize(n, [0.0; 4]);
+        let m = if cell { n } else { 0 };
+        for v in [&mut self.corrected, &mut self.adjoint] {
+            v.resize(m, [0.0; 4]);
+        }
+    }
 }
 
 /// R T Rᵀ for a symmetric T = [xx, zz, xz], R the rotation by (cos, sin).
@@ -160,6 +190,19 @@ fn rotate_symmetric(t: [f64; 3], [c, s]: [f64; 2]) -> [f64; 3] {
 #[inline]
 fn mat_vec(m: &[f64; 4], v: Vec2) -> Vec2 {
     [m[0] * v[0] + m[1] * v[1], m[2] * v[0] + m[3] * v[1]]
+}
+
+/// a + v ⊗ w, row-major [xx, xz, zx, zz].
+#[inline]
+fn add_outer(a: [f64; 4], v: Vec2, w: Vec2) -> [f64; 4] {
+    [a[0] + v[0] * w[0], a[1] + v[0] * w[1], a[2] + v[1] * w[0], a[3] + v[1] * w[1]]
+}
+
+/// A B (`transpose`: A Bᵀ).
+#[inline]
+fn mat_mul(a: &[f64; 4], b: &[f64; 4], transpose: bool) -> [f64; 4] {
+    let b = if transpose { [b[0], b[2], b[1], b[3]] } else { *b };
+    [a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3], a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3]]
 }
 
 impl ElasticWave {
@@ -175,19 +218,27 @@ impl ElasticWave {
                 PaperModulus::Young => mat(i).youngs_modulus,
             })
             .collect();
-        let stars = Stars::build(model, &params, &mu);
+        let faces = if params.gradient == Gradient::Cell {
+            let inside: Vec<bool> = (0..n).map(|i| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i]))).collect();
+            crate::power::faces(model, &inside)
+        } else {
+            Vec::new()
+        };
+        let stars = Stars::build(model, &params, &mu, &faces);
+        let mut work = Work::default();
+        work.resize(n, params.gradient == Gradient::Cell);
         let strength = (0..n).map(|i| [mat(i).tensile_strength, mat(i).cohesion, mat(i).friction_coefficient()]).collect();
         ElasticWave {
             strength,
             weight: (0..n).map(|i| e.area[i] * model.depth).collect(),
             stars,
+            faces,
             params,
             lambda,
             mu,
             paper_modulus,
             held: vec![false; n],
-            kinematics: vec![Kinematics::default(); n],
-            local: vec![Local::default(); n],
+            work,
             elastic: 0.0,
             product_scratch: Default::default(),
         }
@@ -252,39 +303,74 @@ impl ElasticWave {
     /// Strain state of element i at the last force evaluation.
     fn element_state(&self, i: usize) -> ElementState {
         if self.active(i) {
-            self.constitutive(i, self.kinematics[i].grad, self.params.corotational, true).1
+            self.constitutive(i, self.work.cell[i], self.params.corotational, true).1
         } else {
             ElementState { rotation: [1.0, 0.0], ..ElementState::default() }
         }
     }
 
+    /// G_i = Σ_j (u_j − u_i) ⊗ g_ij, the one-ring gradient of stage 1.
+    #[inline(always)]
+    fn star_gradient(&self, i: usize, u: &impl Fn(usize) -> Vec2) -> [f64; 4] {
+        let stars = &self.stars;
+        let ui = u(i);
+        stars.slots(i).fold([0.0; 4], |h, s| add_outer(h, sub(u(stars.neighbour[s] as usize), ui), stars.g[s]))
+    }
+
     /// Stage 1: ∇u, polar rotation, b, a and stress of every element for displacements `u`;
     /// returns the stored energy Σ A_i l ψ(ε_i).
-    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, kin: &mut [Kinematics], local: &mut [Local]) -> f64 {
+    ///
+    /// Cell gradient, in two passes: G_i of every element, then
+    /// H_i = Σ_j (u_j − u_i + G_j (m_ij − X_j)) ⊗ L_ij n_ij / (2 A_i) + G_i C_i, which is
+    /// (1/A_i) ∮ u ⊗ n ds with u on a shared face the mean of both elements' linear
+    /// reconstructions at its midpoint, and on the rest of the cell boundary (surface, cracks) the
+    /// element's own; C_i makes it exact for linear fields whatever the cell.
+    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, work: &mut Work) -> f64 {
         let stars = &self.stars;
         let angle = self.params.force == ForceForm::Paper;
-        let parts: Vec<f64> = kin
+        let cell = self.params.gradient == Gradient::Cell;
+        if cell {
+            work.corrected.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
+                for (k, g) in out.iter_mut().enumerate() {
+                    let i = chunk * CHUNK + k;
+                    *g = if self.active(i) { self.star_gradient(i, u) } else { [0.0; 4] };
+                }
+            });
+        }
+        let corrected = &work.corrected;
+        let parts: Vec<f64> = work
+            .kin
             .par_chunks_mut(CHUNK)
-            .zip(local.par_chunks_mut(CHUNK))
+            .zip(work.local.par_chunks_mut(CHUNK))
+            .zip(work.cell.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(chunk, (kin, out))| {
+            .map(|(chunk, ((kin, out), cell_out))| {
                 let mut energy = 0.0;
-                for (k, (kn, lo)) in kin.iter_mut().zip(out.iter_mut()).enumerate() {
+                for (k, ((kn, lo), hc)) in kin.iter_mut().zip(out.iter_mut()).zip(cell_out.iter_mut()).enumerate() {
                     let i = chunk * CHUNK + k;
                     if !self.active(i) {
                         *kn = Kinematics::default();
                         *lo = Local { rotation: [1.0, 0.0], b: 0.0, a: 0.0 };
+                        *hc = [0.0; 4];
                         continue;
                     }
-                    let ui = u(i);
-                    let mut h = [0.0; 4];
-                    for s in stars.slots(i) {
-                        let du = sub(u(stars.neighbour[s] as usize), ui);
-                        let g = stars.g[s];
-                        h = [h[0] + du[0] * g[0], h[1] + du[0] * g[1], h[2] + du[1] * g[0], h[3] + du[1] * g[1]];
-                    }
+                    let (g, h) = if cell {
+                        let ui = u(i);
+                        let g = corrected[i];
+                        let mut h = mat_mul(&g, &stars.c[i], false);
+                        for s in stars.slots(i) {
+                            let j = stars.neighbour[s] as usize;
+                            let v = add(sub(u(j), ui), mat_vec(&corrected[j], stars.rho[s]));
+                            h = add_outer(h, v, stars.w[s]);
+                        }
+                        (g, h)
+                    } else {
+                        let g = self.star_gradient(i, u);
+                        (g, g)
+                    };
                     let (kinematics, st) = self.constitutive(i, h, corotational, angle);
-                    *kn = kinematics;
+                    *kn = Kinematics { grad: g, piola: kinematics.piola };
+                    *hc = h;
                     *lo = Local { rotation: st.rotation, b: st.b, a: st.a };
                     energy += st.energy;
                 }
@@ -295,9 +381,31 @@ impl ElasticWave {
     }
 
     /// Stage 2: add the forces of the strain state to `out`; returns the hourglass energy.
-    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), kin: &[Kinematics], local: &[Local], out: &mut [Vec2]) -> f64 {
+    ///
+    /// Conservative form, cell gradient: with Π_i = A_i l P_i,
+    /// T_i = ∂W/∂G_i = Π_i C_iᵀ − A_i l Σ_j (P_j L_ij n_ij / (2 A_i)) ⊗ (m_ij − X_i) (stage 2a), and
+    /// f_i = Σ_j [½ l L_ij (P_i + P_j) n_ij + T_i g_ij − T_j g_ji]: the mean traction on each face
+    /// plus the reaction through the corrected gradients. A uniform P on a closed cell with
+    /// Σ L (m − X) ⊗ n = A I gives T = 0 and Σ L n = 0: no force.
+    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), work: &mut Work, out: &mut [Vec2]) -> f64 {
         let stars = &self.stars;
         let (form, alpha) = (self.params.force, self.params.hourglass);
+        let cell = self.params.gradient == Gradient::Cell && form == ForceForm::Conservative;
+        let kin = &work.kin;
+        if cell {
+            work.adjoint.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
+                for (k, t) in out.iter_mut().enumerate() {
+                    let i = chunk * CHUNK + k;
+                    let mut acc = mat_mul(&kin[i].piola, &stars.c[i], true);
+                    for s in stars.slots(i) {
+                        let pw = mat_vec(&kin[stars.neighbour[s] as usize].piola, stars.w[s]);
+                        acc = add_outer(acc, [-pw[0], -pw[1]], stars.r[s]);
+                    }
+                    *t = acc.map(|v| v * self.weight[i]);
+                }
+            });
+        }
+        let (local, adjoint) = (&work.local, &work.adjoint);
         let parts: Vec<f64> = out
             .par_chunks_mut(CHUNK)
             .enumerate()
@@ -313,6 +421,12 @@ impl ElasticWave {
                         let kj = &kin[j];
                         let g = stars.g[s];
                         match form {
+                            ForceForm::Conservative if cell => {
+                                let p = [ki.piola[0] + kj.piola[0], ki.piola[1] + kj.piola[1], ki.piola[2] + kj.piola[2], ki.piola[3] + kj.piola[3]];
+                                let traction = scale(mat_vec(&p, stars.w[s]), wi);
+                                let reaction = sub(mat_vec(&adjoint[i], g), mat_vec(&adjoint[j], stars.g_reverse[s]));
+                                fi = add(fi, add(traction, reaction));
+                            }
                             ForceForm::Conservative => {
                                 let gj = stars.g_reverse[s];
                                 let (pi, pj) = (mat_vec(&ki.piola, g), mat_vec(&kj.piola, gj));
@@ -352,11 +466,11 @@ impl Interaction for ElasticWave {
     fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {
         let e = &model.elements;
         let u = |i: usize| sub(e.position[i], e.reference[i]);
-        let (mut kin, mut local) = (std::mem::take(&mut self.kinematics), std::mem::take(&mut self.local));
-        let stored = self.strain_stage(&u, self.params.corotational, &mut kin, &mut local);
-        let hourglass = self.force_stage(&u, &kin, &local, &mut out.translation);
+        let mut work = std::mem::take(&mut self.work);
+        let stored = self.strain_stage(&u, self.params.corotational, &mut work);
+        let hourglass = self.force_stage(&u, &mut work, &mut out.translation);
         self.elastic = stored + hourglass;
-        (self.kinematics, self.local) = (kin, local);
+        self.work = work;
     }
 
     fn energy(&self) -> LawEnergy {
@@ -368,14 +482,13 @@ impl Interaction for ElasticWave {
     fn add_stiffness_product(&self, _model: &Model, v: &Dofs, y: &mut Dofs) {
         let n = self.weight.len();
         let mut scratch = self.product_scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        let (kin, local, f) = &mut *scratch;
-        kin.resize(n, Kinematics::default());
-        local.resize(n, Local::default());
+        let (work, f) = &mut *scratch;
+        work.resize(n, self.params.gradient == Gradient::Cell);
         f.clear();
         f.resize(n, [0.0; 2]);
         let u = |i: usize| v.translation[i];
-        self.strain_stage(&u, false, kin, local);
-        self.force_stage(&u, kin, local, f);
+        self.strain_stage(&u, false, work);
+        self.force_stage(&u, work, f);
         for (yi, fi) in y.translation.iter_mut().zip(f.iter()) {
             *yi = sub(*yi, *fi);
         }
@@ -429,7 +542,7 @@ impl Interaction for ElasticWave {
     }
 
     fn links_changed(&mut self, model: &Model) {
-        self.stars = Stars::build(model, &self.params, &self.mu);
+        self.stars = Stars::build(model, &self.params, &self.mu, &self.faces);
     }
 
     fn element_fields(&self, out: &mut Vec<(String, Vec<f64>)>) {

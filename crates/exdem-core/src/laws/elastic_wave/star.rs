@@ -1,9 +1,10 @@
 //! The star of each element: its intact links to other continuum elements, in CSR form, with the
 //! per-link gradient weights g_ij (∇u_i = Σ_j (u_j − u_i) ⊗ g_ij) and hourglass stiffnesses.
 
-use crate::geom::{sub, Vec2};
+use crate::geom::{norm, sub, Vec2};
 use crate::model::{LinkState, Model};
 
+use crate::power::Face;
 use super::{ElasticWaveParams, Gradient};
 
 /// det K / (½ tr K)² below which a star counts as collinear (K is singular or nearly so).
@@ -24,6 +25,13 @@ pub struct Stars {
     pub g: Vec<Vec2>,
     /// g_ji of the same link seen from the neighbour (a copy, so that stage 2 reads in order).
     pub g_reverse: Vec<Vec2>,
+    /// Cell gradient only (else empty): the face vector L_ij n_ij / (2 A_i), and the face midpoint
+    /// m_ij relative to X_i (`r`) and to X_j (`rho`).
+    pub w: Vec<Vec2>,
+    pub r: Vec<Vec2>,
+    pub rho: Vec<Vec2>,
+    /// Cell gradient only: C_i = I − Σ_j (m_ij − X_i) ⊗ L_ij n_ij / (2 A_i), [xx, xz, zx, zz].
+    pub c: Vec<[f64; 4]>,
     /// Hourglass stiffness of each element's links (N/m per model depth), one value per star so
     /// that the penalty force is the exact energy gradient (see `fill_weights`).
     pub k_hourglass: Vec<f64>,
@@ -46,14 +54,14 @@ impl Stars {
     /// Stars from the model's intact links. An element whose intact links to continuum elements
     /// do not span the plane leaves the continuum; that can strip a neighbour of its last
     /// non-collinear pair, so the exclusion is repeated until nothing changes.
-    pub fn build(model: &Model, params: &ElasticWaveParams, mu: &[f64]) -> Stars {
+    /// `faces` (one per link) are read by the cell gradient only.
+    pub fn build(model: &Model, params: &ElasticWaveParams, mu: &[f64], faces: &[Face]) -> Stars {
         let e = &model.elements;
         let links = &model.links;
         let n = e.len();
-        let mut continuum: Vec<bool> = (0..n).map(|i| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i]))).collect();
-        let live = |s: usize, continuum: &[bool]| {
-            links.state[links.link[s] as usize] != LinkState::Broken && continuum[links.neighbour[s] as usize]
-        };
+        let cell = params.gradient == Gradient::Cell;
+        let mut continuum: Vec<bool> = (0..n).map(|i| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i])) && (!cell || e.area[i] > 0.0)).collect();
+        let live = |s: usize, continuum: &[bool]| links.state[links.link[s] as usize] != LinkState::Broken && continuum[links.neighbour[s] as usize];
         let slots = |i: usize| links.offset.get(i).map_or(0, |&o| o as usize)..links.offset.get(i + 1).map_or(0, |&o| o as usize);
         loop {
             let mut changed = false;
@@ -63,7 +71,7 @@ impl Stars {
                 }
                 let k = second_moment(slots(i).filter(|&s| live(s, &continuum)).map(|s| sub(e.reference[links.neighbour[s] as usize], e.reference[i])));
                 // The literal sum of eq. 6 is defined on any non-empty star.
-                let degenerate = if params.normalise || params.gradient == Gradient::Corrected { collinear(k) } else { k[0] + k[2] == 0.0 };
+                let degenerate = if params.normalise || params.gradient != Gradient::Paper { collinear(k) } else { k[0] + k[2] == 0.0 };
                 if degenerate {
                     continuum[i] = false;
                     changed = true;
@@ -74,6 +82,9 @@ impl Stars {
             }
         }
         let mut stars = Stars { offset: vec![0; n + 1], k_hourglass: vec![0.0; n], continuum, ..Default::default() };
+        if cell {
+            stars.c = vec![[1.0, 0.0, 0.0, 1.0]; n];
+        }
         let mut link_slot = vec![[u32::MAX; 2]; links.len()];
         for i in 0..n {
             if stars.continuum[i] {
@@ -84,7 +95,18 @@ impl Stars {
                     link_slot[l][(links.pairs[l][0] as usize != i) as usize] = stars.neighbour.len() as u32;
                     stars.neighbour.push(j as u32);
                     stars.link.push(l as u32);
-                    stars.d.push(sub(e.reference[j], e.reference[i]));
+                    let d = sub(e.reference[j], e.reference[i]);
+                    stars.d.push(d);
+                    if cell {
+                        let (face, inv) = (faces[l], 0.5 / e.area[i]);
+                        let ln = face.length * inv / norm(d);
+                        let (w, r) = ([ln * d[0], ln * d[1]], sub(face.midpoint, e.reference[i]));
+                        let c = &mut stars.c[i];
+                        *c = [c[0] - r[0] * w[0], c[1] - r[0] * w[1], c[2] - r[1] * w[0], c[3] - r[1] * w[1]];
+                        stars.w.push(w);
+                        stars.r.push(r);
+                        stars.rho.push(sub(face.midpoint, e.reference[j]));
+                    }
                 }
                 stars.k_hourglass[i] = stars.fill_weights(first, params, e.area[i], mu[i] * model.depth);
             }
@@ -114,7 +136,7 @@ impl Stars {
         for &d in ds {
             let rho2 = d[0] * d[0] + d[1] * d[1];
             self.g.push(match params.gradient {
-                Gradient::Corrected => [inv[0] * d[0] + inv[1] * d[1], inv[1] * d[0] + inv[2] * d[1]],
+                Gradient::Corrected | Gradient::Cell => [inv[0] * d[0] + inv[1] * d[1], inv[1] * d[0] + inv[2] * d[1]],
                 Gradient::Paper => [c * d[0] / rho2, c * d[1] / rho2],
             });
         }

@@ -12,8 +12,8 @@ fn stiffness_product_is_minus_the_force_of_the_small_strain_law() {
     let mut model = block(material(0.3), Packing::Random, 0.4, 0.3, 0.03, 2).unwrap();
     let n = model.elements.len();
     let v = random_field(n, 9, 1e-3);
-    for form in [ForceForm::Conservative, ForceForm::Paper] {
-        let params = ElasticWaveParams { force: form, corotational: false, ..Default::default() };
+    for (gradient, form) in [(Gradient::Corrected, ForceForm::Conservative), (Gradient::Cell, ForceForm::Conservative), (Gradient::Corrected, ForceForm::Paper)] {
+        let params = ElasticWaveParams { gradient, force: form, corotational: false, ..Default::default() };
         let mut law = ElasticWave::new(&model, params);
         let mut dv = Dofs::zeros(n);
         dv.translation = v.clone();
@@ -27,7 +27,7 @@ fn stiffness_product_is_minus_the_force_of_the_small_strain_law() {
         let scale = f.translation.iter().map(|&q| crate::geom::norm(q)).fold(0.0, f64::max);
         for i in 0..n {
             let diff = crate::geom::norm(add(y.translation[i], f.translation[i]));
-            assert!(diff <= 1e-12 * scale, "{form:?} element {i}: K v = {:?}, −f = {:?}", y.translation[i], f.translation[i]);
+            assert!(diff <= 1e-12 * scale, "{gradient:?} {form:?} element {i}: K v = {:?}, −f = {:?}", y.translation[i], f.translation[i]);
         }
         model.elements.position.clone_from(&model.elements.reference);
     }
@@ -41,21 +41,28 @@ fn conservative_forces_are_minus_the_energy_gradient() {
     for i in 0..n {
         model.elements.position[i] = add(model.elements.reference[i], u[i]);
     }
-    let mut law = ElasticWave::new(&model, ElasticWaveParams::default());
-    let mut f = Dofs::zeros(n);
-    law.add_forces(&model, 0.0, &mut f);
-    let h = 1e-9;
-    for &i in &[0usize, n / 3, n / 2] {
-        for c in 0..2 {
-            let mut energy_at = |delta: f64| {
-                let mut m = model.clone();
-                m.elements.position[i][c] += delta;
-                let mut z = Dofs::zeros(n);
-                law.add_forces(&m, 0.0, &mut z);
-                law.energy().elastic
-            };
-            let slope = (energy_at(h) - energy_at(-h)) / (2.0 * h);
-            assert!((slope + f.translation[i][c]).abs() <= 1e-5 * f.translation[i][c].abs().max(1e-3), "element {i} dof {c}: −dW/du = {}, f = {}", -slope, f.translation[i][c]);
+    for gradient in [Gradient::Corrected, Gradient::Cell] {
+        let mut law = ElasticWave::new(&model, ElasticWaveParams { gradient, ..Default::default() });
+        let mut f = Dofs::zeros(n);
+        law.add_forces(&model, 0.0, &mut f);
+        let h = 1e-9;
+        for &i in &[0usize, n / 3, n / 2] {
+            for c in 0..2 {
+                let mut energy_at = |delta: f64| {
+                    let mut m = model.clone();
+                    m.elements.position[i][c] += delta;
+                    let mut z = Dofs::zeros(n);
+                    law.add_forces(&m, 0.0, &mut z);
+                    law.energy().elastic
+                };
+                let slope = (energy_at(h) - energy_at(-h)) / (2.0 * h);
+                assert!(
+                    (slope + f.translation[i][c]).abs() <= 1e-5 * f.translation[i][c].abs().max(1e-3),
+                    "{gradient:?} element {i} dof {c}: −dW/du = {}, f = {}",
+                    -slope,
+                    f.translation[i][c]
+                );
+            }
         }
     }
 }
