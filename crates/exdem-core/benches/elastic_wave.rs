@@ -2,7 +2,7 @@
 //! 2 threads. Throughput is reported in elements per second (= element-steps/s).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use exdem_core::laws::elastic_wave::{ElasticWave, ElasticWaveParams};
+use exdem_core::laws::elastic_wave::{ElasticWave, ElasticWaveParams, Gradient};
 use exdem_core::laws::{Dofs, Interaction};
 use exdem_core::material::Material;
 use exdem_core::model::{Links, Model};
@@ -41,10 +41,11 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("elastic_wave");
     group.throughput(Throughput::Elements(n as u64));
     group.sample_size(20);
-    for (name, corotational) in [("corotational", true), ("small_strain", false)] {
+    let variants = [("cell/corotational", Gradient::Cell, true), ("cell/small_strain", Gradient::Cell, false), ("corrected/corotational", Gradient::Corrected, true)];
+    for (name, gradient, corotational) in variants {
         for threads in [1, 2] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let mut law = ElasticWave::new(&model, ElasticWaveParams { corotational, ..Default::default() });
+            let mut law = ElasticWave::new(&model, ElasticWaveParams { gradient, corotational, ..Default::default() });
             let mut f = Dofs::zeros(n);
             group.bench_function(format!("{name}/{threads}_threads/{n}_elements"), |b| {
                 b.iter(|| pool.install(|| law.add_forces(&model, 0.0, &mut f)));

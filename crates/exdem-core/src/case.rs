@@ -8,7 +8,7 @@ use serde::Deserialize;
 use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription, TimeFunction};
 use crate::error::{Error, Result};
 use crate::geom::Wall;
-use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, ForceForm, Gradient, PaperModulus};
+use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, FailureCriterion, ForceForm, Gradient, PaperModulus};
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
 use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants, PoreSpringParams, PoreSprings};
 use crate::laws::reinforcement::{BarSteel, Reinforcement};
@@ -241,9 +241,22 @@ pub struct ElasticWaveSpec {
     /// Break links by the stress across them (tension, Mohr–Coulomb) with the materials' strengths.
     #[serde(default)]
     pub failure: bool,
+    /// "stress" (default) or "strain" (then `tensile_strain` and `shear_strain` are needed).
+    #[serde(default)]
+    pub criterion: CriterionSpec,
+    pub tensile_strain: Option<f64>,
+    pub shear_strain: Option<f64>,
     /// Regions whose elements form the continuum (default: all); links to other elements are
     /// left to the other laws.
     pub regions: Option<Vec<String>>,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CriterionSpec {
+    #[default]
+    Stress,
+    Strain,
 }
 
 fn cell_gradient() -> Gradient {
@@ -1069,6 +1082,17 @@ impl CaseFile {
                 None => None,
                 Some(names) => Some(names.iter().map(|n| lookup("laws.elastic_wave.regions".into(), n, &region_names).map(|r| r as u32)).collect::<Result<Vec<u32>>>()?),
             };
+            let criterion = match ew.criterion {
+                CriterionSpec::Stress => FailureCriterion::Stress,
+                CriterionSpec::Strain => {
+                    let strain = |key: &str, v: Option<f64>| match v {
+                        Some(x) if x > 0.0 && x.is_finite() => Ok(x),
+                        Some(x) => Err(Error::input(format!("laws.elastic_wave.{key}"), x, "must be a finite number > 0")),
+                        None => Err(Error::input(format!("laws.elastic_wave.{key}"), "missing", "criterion = \"strain\" needs tensile_strain and shear_strain")),
+                    };
+                    FailureCriterion::Strain { tensile: strain("tensile_strain", ew.tensile_strain)?, shear: strain("shear_strain", ew.shear_strain)? }
+                }
+            };
             let params = ElasticWaveParams {
                 gradient: ew.gradient,
                 force: ew.force,
@@ -1077,6 +1101,7 @@ impl CaseFile {
                 corotational: ew.corotational,
                 normalise: true,
                 failure: ew.failure,
+                criterion,
                 regions,
             };
             laws.push(Box::new(ElasticWave::new(&model, params)));

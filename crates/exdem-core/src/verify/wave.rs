@@ -235,8 +235,7 @@ fn two_disc() -> Result<CaseResult> {
                 hourglass: 0.0,
                 corotational: false,
                 normalise: false,
-                failure: false,
-                regions: None,
+                ..Default::default()
             };
             let mut literal = ElasticWave::new(&model, params.clone());
             literal.hold_strain(&[0]);

@@ -74,6 +74,8 @@ pub struct ElasticWaveParams {
     /// strength, shear when |t·σ̄n| exceeds c + max(−n·σ̄n, 0) tan φ (Mohr–Coulomb), with σ̄ the
     /// mean stress of the two elements and the weaker material's strengths.
     pub failure: bool,
+    /// What a link fails on when `failure` is set.
+    pub criterion: FailureCriterion,
     /// The regions (indices) whose elements form the continuum; `None`: every element. Links to
     /// elements outside are left to other laws (e.g. a frame of pore springs standing on soil).
     pub regions: Option<Vec<u32>>,
@@ -89,9 +91,21 @@ impl Default for ElasticWaveParams {
             corotational: true,
             normalise: true,
             failure: false,
+            criterion: FailureCriterion::Stress,
             regions: None,
         }
     }
+}
+
+/// The link failure criterion of the elastic-wave law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FailureCriterion {
+    /// The mean stress of the two elements on the link's plane against the weaker material's
+    /// tensile strength and Mohr–Coulomb shear strength.
+    Stress,
+    /// The link's own strain: tension when (|x_j − x_i| − L0)/L0 exceeds `tensile`, shear when
+    /// the tangential part of the corotated relative displacement over L0 exceeds `shear`.
+    Strain { tensile: f64, shear: f64 },
 }
 
 /// Default hourglass coefficient α (see docs/theory.md: lifts the odd–even modes, changes wave
@@ -519,6 +533,26 @@ impl Interaction for ElasticWave {
                     continue;
                 }
                 let d = sub(e.position[j], e.position[i]);
+                if let FailureCriterion::Strain { tensile, shear } = self.params.criterion {
+                    let reference = stars.d[s];
+                    let length = norm(reference);
+                    // The mean rotation of the two elements takes the rigid part out of the slip.
+                    let [c, sn] = add(state[i].rotation, state[j].rotation);
+                    let unrotated = [c * d[0] + sn * d[1], -sn * d[0] + c * d[1]];
+                    let back = scale(unrotated, 1.0 / norm([c, sn]));
+                    let slip = (reference[0] * back[1] - reference[1] * back[0]) / (length * length);
+                    let mode = if (norm(d) - length) / length > tensile {
+                        Some(FailureMode::Tension)
+                    } else if slip.abs() > shear {
+                        Some(FailureMode::Shear)
+                    } else {
+                        None
+                    };
+                    if let Some(mode) = mode {
+                        out.push(LinkFailure { link: stars.link[s] as usize, mode });
+                    }
+                    continue;
+                }
                 let n = scale(d, 1.0 / norm(d));
                 let (a, b) = (state[i].stress, state[j].stress);
                 let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];

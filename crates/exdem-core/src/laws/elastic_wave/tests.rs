@@ -158,3 +158,41 @@ fn a_broken_star_rebuilds_and_isolated_elements_become_dem() {
     assert_eq!(model.links.broken_count(), model.links.len());
     assert!(law.stars().continuum.iter().all(|c| !c));
 }
+
+/// Links of a hexagonal block under x = F X that fail on their own strain.
+fn strain_failures(f: [f64; 4], tensile: f64, shear: f64) -> (Model, Vec<LinkFailure>) {
+    let mut model = block(material(0.25), Packing::Hexagonal, 0.3, 0.3, 0.03, 0).unwrap();
+    for i in 0..model.elements.len() {
+        let [x, z] = model.elements.reference[i];
+        model.elements.position[i] = [f[0] * x + f[1] * z, f[2] * x + f[3] * z];
+    }
+    let params = ElasticWaveParams { failure: true, criterion: FailureCriterion::Strain { tensile, shear }, ..Default::default() };
+    let mut law = ElasticWave::new(&model, params);
+    let mut out = Dofs::zeros(model.elements.len());
+    law.add_forces(&model, 0.0, &mut out);
+    let mut failed = Vec::new();
+    law.failed_links(&model, &mut failed);
+    (model, failed)
+}
+
+fn horizontal(model: &Model, f: &LinkFailure) -> bool {
+    let [i, j] = model.links.pairs[f.link];
+    (model.elements.reference[j as usize][1] - model.elements.reference[i as usize][1]).abs() < 1e-9
+}
+
+#[test]
+fn links_break_on_their_strain() {
+    // Stretch ε along x: horizontal links strain ε, the ±60° ones ε/4.
+    let eps = 1e-3;
+    let (model, out) = strain_failures([1.0 + eps, 0.0, 0.0, 1.0], 0.5 * eps, 1.0);
+    assert!(!out.is_empty() && out.iter().all(|f| f.mode == FailureMode::Tension && horizontal(&model, f)));
+    assert_eq!(out.len(), model.links.pairs.iter().filter(|&&[i, j]| (model.elements.reference[j as usize][1] - model.elements.reference[i as usize][1]).abs() < 1e-9).count());
+    assert!(strain_failures([1.0 + eps, 0.0, 0.0, 1.0], 1.01 * eps, 1.0).1.is_empty());
+    // Simple shear γ, rotated by 40° as a whole: the corotated tangential strain is γ/2 on the
+    // horizontal links and γ/4 on the ±60° ones, whatever the rotation.
+    let (g, (c, s)) = (1e-3, (40f64.to_radians().cos(), 40f64.to_radians().sin()));
+    let f = [c, c * g - s, s, s * g + c];
+    let (model, out) = strain_failures(f, 1.0, 0.375 * g);
+    assert!(!out.is_empty() && out.iter().all(|f| f.mode == FailureMode::Shear && horizontal(&model, f)));
+    assert!(strain_failures(f, 1.0, 0.51 * g).1.is_empty());
+}
