@@ -301,6 +301,9 @@ pub struct PoreSpringsSpec {
     pub breakage: BreakageSpec,
     /// G_f (J/m²), with breakage = "softening".
     pub fracture_energy: Option<f64>,
+    /// Regions or members whose links carry pore springs (default: all); links to other
+    /// elements are left to the other laws.
+    pub regions: Option<Vec<String>>,
 }
 
 fn brittle() -> BreakageSpec {
@@ -869,9 +872,31 @@ fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, mat
     Ok(bars)
 }
 
-/// c1, c2 per material (given, or calibrated to the material's E and ν) and the breakage mode.
-fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model) -> Result<PoreSpringParams> {
+/// Drop the links no link law carries when the link laws are limited to some regions: such a
+/// link would only hide its pair from contact (e.g. a footing resting on the soil touches it
+/// through the element springs). `scopes` has one entry per link law: `None` when the law is
+/// off, `Some(None)` when it covers every element.
+fn keep_carried_links(model: &mut Model, scopes: &[Option<Option<Vec<u32>>>]) {
+    let on: Vec<&Option<Vec<u32>>> = scopes.iter().flatten().collect();
+    if on.is_empty() || on.iter().any(|s| s.is_none()) {
+        return;
+    }
+    let region = &model.elements.region;
+    let carried = |p: &[u32; 2]| on.iter().flat_map(|s| s.as_ref()).any(|r| p.iter().all(|&i| r.contains(&region[i as usize])));
+    let kept: Vec<[u32; 2]> = model.links.pairs.iter().filter(|p| carried(p)).copied().collect();
+    if kept.len() < model.links.len() {
+        model.links = Links::from_pairs(&model.elements, kept);
+    }
+}
+
+/// c1, c2 per material (given, or calibrated to the material's E and ν) and the breakage mode;
+/// only the materials of elements joined by links in `regions` need to be reachable and strong.
+fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model, regions: Option<Vec<u32>>) -> Result<PoreSpringParams> {
     let at = "laws.pore_springs";
+    let e = &model.elements;
+    let inside = |i: u32| regions.as_ref().is_none_or(|r| r.contains(&e.region[i as usize]));
+    let linked: std::collections::BTreeSet<u32> =
+        model.links.pairs.iter().filter(|p| p.iter().all(|&i| inside(i))).flat_map(|p| p.map(|i| e.material[i as usize])).collect();
     let (c1, c2) = match (ps.c1, ps.c2) {
         (Some(c1), Some(c2)) => {
             positive(format!("{at}.c1"), c1)?;
@@ -882,7 +907,13 @@ fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model) -> Result<PoreSpringP
         }
         (None, None) => {
             let mut c = (Vec::new(), Vec::new());
-            for m in &model.materials {
+            for (k, m) in model.materials.iter().enumerate() {
+                // A material no pore spring joins keeps no spring constants.
+                if !linked.contains(&(k as u32)) {
+                    c.0.push(0.0);
+                    c.1.push(0.0);
+                    continue;
+                }
                 let target = ElasticConstants { youngs_modulus: m.youngs_modulus, poisson_ratio: m.poisson_ratio };
                 let (c1, c2) = calibrate(m, target, model.plane)
                     .map_err(|why| Error::input(format!("material[{}].nu", m.name), m.poisson_ratio, format!("{why}; give laws.pore_springs.c1 and c2 explicitly or lower nu")))?;
@@ -902,7 +933,6 @@ fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model) -> Result<PoreSpringP
         (_, Some(g)) => return Err(Error::input(format!("{at}.fracture_energy"), g, "only used with breakage = \"softening\"")),
     };
     if breakage != Breakage::None {
-        let linked: std::collections::BTreeSet<u32> = model.links.pairs.iter().flat_map(|p| p.map(|i| model.elements.material[i as usize])).collect();
         for &k in &linked {
             let m = &model.materials[k as usize];
             for (key, value) in [("tensile_strength", m.tensile_strength), ("cohesion", m.cohesion)] {
@@ -916,7 +946,7 @@ fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model) -> Result<PoreSpringP
             }
         }
     }
-    Ok(PoreSpringParams { c1, c2, breakage })
+    Ok(PoreSpringParams { c1, c2, breakage, regions })
 }
 
 impl CaseFile {
@@ -1028,6 +1058,20 @@ impl CaseFile {
             model.links = Links::build(&model.elements, l.gap_tolerance);
         }
 
+        let pore_springs = self.laws.pore_springs.as_ref().filter(|ps| ps.enabled);
+        if pore_springs.is_some() && self.links.is_none() {
+            model.links = Links::build(&model.elements, gap_tolerance());
+        }
+        // Regions and members by their region index (members follow the regions).
+        let scope_names: Vec<&str> = region_names.iter().copied().chain(self.member.iter().map(|m| m.name.as_str())).collect();
+        let scope = |field: &str, names: &Option<Vec<String>>| -> Result<Option<Vec<u32>>> {
+            names.as_ref().map(|names| names.iter().map(|n| lookup(field.into(), n, &scope_names).map(|r| r as u32)).collect()).transpose()
+        };
+        let wave_law = self.laws.elastic_wave.as_ref().filter(|ew| ew.enabled);
+        let wave_scope = wave_law.map(|ew| scope("laws.elastic_wave.regions", &ew.regions)).transpose()?;
+        let pore_scope = pore_springs.map(|ps| scope("laws.pore_springs.regions", &ps.regions)).transpose()?;
+        keep_carried_links(&mut model, &[wave_scope.clone(), pore_scope.clone()]);
+
         let rmin = model.elements.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let mut laws: Vec<Box<dyn Interaction>> = Vec::new();
         if let Some(es) = &self.laws.element_springs {
@@ -1043,17 +1087,14 @@ impl CaseFile {
                 laws.push(Box::new(if es.linked_pairs == LinkedPairs::Skip { law.skipping_linked_pairs() } else { law }));
             }
         }
-        if let Some(ew) = self.laws.elastic_wave.as_ref().filter(|ew| ew.enabled) {
+        if let Some(ew) = wave_law {
             if !(ew.hourglass >= 0.0 && ew.hourglass.is_finite()) {
                 return Err(Error::input("laws.elastic_wave.hourglass", ew.hourglass, "must be a finite number >= 0"));
             }
             if model.links.is_empty() {
                 return Err(Error::input("laws.elastic_wave", "no links", "the elastic-wave law acts on links: add a [links] table (gap_tolerance) that links the elements"));
             }
-            let regions = match &ew.regions {
-                None => None,
-                Some(names) => Some(names.iter().map(|n| lookup("laws.elastic_wave.regions".into(), n, &region_names).map(|r| r as u32)).collect::<Result<Vec<u32>>>()?),
-            };
+            let regions = wave_scope.flatten();
             let params = ElasticWaveParams {
                 gradient: ew.gradient,
                 force: ew.force,
@@ -1066,13 +1107,8 @@ impl CaseFile {
             };
             laws.push(Box::new(ElasticWave::new(&model, params)));
         }
-        if let Some(ps) = &self.laws.pore_springs {
-            if ps.enabled {
-                if self.links.is_none() {
-                    model.links = Links::build(&model.elements, gap_tolerance());
-                }
-                laws.push(Box::new(PoreSprings::new(&model, pore_spring_params(ps, &model)?)));
-            }
+        if let Some(ps) = pore_springs {
+            laws.push(Box::new(PoreSprings::new(&model, pore_spring_params(ps, &model, pore_scope.flatten())?)));
         }
         match (&self.laws.reinforcement, bars.is_empty()) {
             (Some(r), false) => {
@@ -1381,6 +1417,7 @@ duration = 0.01
 #[cfg(test)]
 mod member_tests {
     use super::*;
+    use crate::geom::{norm, sub};
 
     const FRAME: &str = r#"
 [model]
@@ -1446,6 +1483,49 @@ steps = 1
         assert_eq!(p.sim.laws.iter().map(|l| l.name()).collect::<Vec<_>>(), ["pore_springs", "reinforcement"]);
         let area: f64 = m.elements.area.iter().sum();
         assert!(area > 0.5 * (4.0 + 4.0 + 6.0) * 0.9 && area < 0.5 * (4.0 + 4.0 + 6.0) * 1.05, "area {area}");
+    }
+
+    /// The frame in plane strain on a soil region whose ν (0.35) pore springs cannot reach.
+    fn frame_on_soil(pore_regions: &str) -> String {
+        FRAME.replace("plane = \"stress\"", "plane = \"strain\"").replace(
+            "[laws.pore_springs]",
+            &format!(
+                "[[material]]\nname = \"clay\"\nE = 1e8\nnu = 0.35\nrho = 1800\nfriction_angle = 25\n\
+                 [[region]]\nname = \"soil\"\nmaterial = \"clay\"\npacking = \"hexagonal\"\nrectangle = [-2, -1.3112, 8, -0.06]\nradius = 0.1\n\
+                 [laws.elastic_wave]\nregions = [\"soil\"]\n[laws.element_springs]\nlinked_pairs = \"skip\"\n[laws.pore_springs]\n{pore_regions}"
+            ),
+        )
+    }
+
+    #[test]
+    fn a_frame_on_soil_keeps_each_law_to_its_own_links_and_touches_the_soil_by_contact() {
+        let p = CaseFile::from_toml(&frame_on_soil("regions = [\"left\", \"right\", \"beam\"]")).unwrap().prepare().unwrap();
+        let m = &p.sim.model;
+        let soil = m.groups.get("soil").unwrap();
+        let in_soil = |i: &u32| soil.contains(i);
+        // The frame's base elements touch the soil's top row (within the gap tolerance), yet no link joins them.
+        let e = &m.elements;
+        let gap = |i: usize, j: usize| norm(sub(e.reference[i], e.reference[j])) - e.radius[i] - e.radius[j];
+        let closest = m.groups.get("left.start").unwrap().iter().flat_map(|&i| soil.iter().map(move |&j| gap(i as usize, j as usize))).fold(f64::MAX, f64::min);
+        assert!(closest.abs() < 0.01, "the frame base is {closest} m from the soil");
+        assert!(m.links.pairs.iter().all(|p| in_soil(&p[0]) == in_soil(&p[1])), "a link joins the frame and the soil");
+        let soil_links = m.links.pairs.iter().filter(|p| in_soil(&p[0])).count();
+        let frame_links = m.links.len() - soil_links;
+        assert!(soil_links > 100 && frame_links > 100, "soil {soil_links}, frame {frame_links} links");
+        let names: Vec<&str> = p.sim.laws.iter().map(|l| l.name()).collect();
+        assert_eq!(names, ["element_springs", "elastic_wave", "pore_springs", "reinforcement"]);
+        // The pore springs draw only the frame's links; the continuum is the soil only.
+        let mut lines = crate::laws::LineSet::default();
+        p.sim.laws[2].lines(&mut lines);
+        assert_eq!(lines.lines.len(), frame_links);
+        let continuum = &p.sim.element_fields().into_iter().find(|(n, _)| n == "continuum").unwrap().1;
+        assert!((0..m.elements.len()).all(|i| (continuum[i] > 0.5) == in_soil(&(i as u32))));
+
+        // Unscoped pore springs would join the soil too: its ν is out of their reach.
+        let msg = CaseFile::from_toml(&frame_on_soil("")).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("material[clay].nu"), "{msg}");
+        let msg = CaseFile::from_toml(&frame_on_soil("regions = [\"lft\"]")).unwrap().prepare().err().unwrap().to_string();
+        assert!(msg.starts_with("laws.pore_springs.regions") && msg.contains("did you mean `left`"), "{msg}");
     }
 
     #[test]

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use super::{Dofs, Interaction, LawEnergy, LineSet, LinkFailure};
 use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::material::{Material, Plane};
-use crate::model::{FailureMode, LinkState, Model};
+use crate::model::{FailureMode, LinkState, Links, Model};
 
 /// How links break.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,6 +43,9 @@ pub struct PoreSpringParams {
     pub c1: Vec<f64>,
     pub c2: Vec<f64>,
     pub breakage: Breakage,
+    /// The regions (indices) whose links carry pore springs: links with both elements inside;
+    /// `None`: every link. Other links are left to other laws (e.g. soil under a frame).
+    pub regions: Option<Vec<u32>>,
 }
 
 /// Effective isotropic constants of an assembly.
@@ -141,11 +144,18 @@ pub struct PoreSprings {
     /// Largest opening each link has reached (softening history).
     max_opening: Vec<f64>,
     results: Vec<LinkResult>,
+    /// Whether each link carries a pore spring (both elements in the law's regions).
+    carried: Vec<bool>,
     elastic: f64,
 }
 
 /// Links per parallel chunk; fixed so that sums come out the same for any thread count.
 const CHUNK: usize = 1024;
+
+/// Whether link k has a pore spring acting now: carried by the law and not broken.
+fn acts(carried: &[bool], links: &Links, k: usize) -> bool {
+    carried[k] && links.state[k] != LinkState::Broken
+}
 
 /// Series combination of the two halves of a link (equal to the value itself for one material).
 fn series(a: f64, b: f64) -> f64 {
@@ -196,8 +206,20 @@ impl PoreSprings {
             })
             .collect();
         let n = constants.len();
-        PoreSprings { params, constants, pairs: model.links.pairs.clone(), state: model.links.state.clone(), max_opening: vec![0.0; n], results: vec![LinkResult::default(); n], elastic: 0.0 }
+        let inside = |i: u32| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i as usize]));
+        let carried = model.links.pairs.iter().map(|p| p.iter().all(|&i| inside(i))).collect();
+        PoreSprings {
+            params,
+            constants,
+            pairs: model.links.pairs.clone(),
+            state: model.links.state.clone(),
+            max_opening: vec![0.0; n],
+            results: vec![LinkResult::default(); n],
+            carried,
+            elastic: 0.0,
+        }
     }
+
 
     pub fn params(&self) -> &PoreSpringParams {
         &self.params
@@ -287,7 +309,7 @@ impl Interaction for PoreSprings {
     fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {
         let e = &model.elements;
         let links = &model.links;
-        let (constants, breakage) = (&self.constants, self.params.breakage);
+        let (constants, breakage, carried) = (&self.constants, self.params.breakage, &self.carried);
         let sums: Vec<f64> = self
             .results
             .par_chunks_mut(CHUNK)
@@ -297,7 +319,7 @@ impl Interaction for PoreSprings {
                 let mut sum = 0.0;
                 for (m, (res, h)) in results.iter_mut().zip(history.iter_mut()).enumerate() {
                     let k = chunk * CHUNK + m;
-                    if links.state[k] == LinkState::Broken {
+                    if !acts(carried, links, k) {
                         *res = LinkResult::default();
                         continue;
                     }
@@ -317,7 +339,7 @@ impl Interaction for PoreSprings {
             .for_each(|(el, (f, m))| {
                 for slot in links.offset[el] as usize..links.offset[el + 1] as usize {
                     let k = links.link[slot] as usize;
-                    if links.state[k] == LinkState::Broken {
+                    if !acts(carried, links, k) {
                         continue;
                     }
                     let r = &results[k];
@@ -338,7 +360,7 @@ impl Interaction for PoreSprings {
 
     fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {
         for (k, &[i, j]) in model.links.pairs.iter().enumerate() {
-            if model.links.state[k] == LinkState::Broken {
+            if !acts(&self.carried, &model.links, k) {
                 continue;
             }
             let (i, j) = (i as usize, j as usize);
@@ -363,11 +385,11 @@ impl Interaction for PoreSprings {
     }
 
     fn max_pair_stiffness(&self, _model: &Model) -> f64 {
-        self.constants.iter().map(|c| c.kn.max(c.kt)).fold(0.0, f64::max)
+        self.constants.iter().zip(&self.carried).filter(|(_, &carried)| carried).map(|(c, _)| c.kn.max(c.kt)).fold(0.0, f64::max)
     }
 
     fn lines(&self, out: &mut LineSet) {
-        for (k, r) in self.results.iter().enumerate() {
+        for (k, r) in self.results.iter().enumerate().filter(|&(k, _)| self.carried[k]) {
             out.lines.push(self.pairs[k]);
             out.kind.push(0);
             out.normal_force.push(-r.normal_force);
@@ -398,7 +420,6 @@ impl Interaction for PoreSprings {
 mod tests {
     use super::*;
     use crate::material::test_material;
-    use crate::model::Links;
 
     /// Two linked discs of radii 1 and 0.5 with a small gap; material with strengths.
     fn pair(breakage: Breakage) -> (Model, PoreSprings) {
@@ -409,7 +430,7 @@ mod tests {
         m.elements.push([0.0, 0.0], 1.0, 1.0, 0, 0, 1000.0, 1.0);
         m.elements.push([1.2, 0.9], 0.5, 0.5, 0, 0, 1000.0, 1.0);
         m.links = Links::from_pairs(&m.elements, vec![[0, 1]]);
-        let law = PoreSprings::new(&m, PoreSpringParams { c1: vec![1.0], c2: vec![0.5], breakage });
+        let law = PoreSprings::new(&m, PoreSpringParams { c1: vec![1.0], c2: vec![0.5], breakage, regions: None });
         (m, law)
     }
 
@@ -462,6 +483,26 @@ mod tests {
         let moment = cross(e.position[0], f.translation[0]) + cross(e.position[1], f.translation[1]) + f.rotation[0] + f.rotation[1];
         let size = norm(f.translation[0]);
         assert!(size > 1e3 && norm(net) < 1e-12 * size && moment.abs() < 1e-12 * size, "net {net:?}, moment {moment}");
+    }
+
+    #[test]
+    fn a_link_outside_the_law_s_regions_carries_no_pore_spring() {
+        let (mut m, _) = pair(Breakage::Brittle);
+        m.elements.region[1] = 1;
+        let mut law = PoreSprings::new(&m, PoreSpringParams { c1: vec![1.0], c2: vec![0.5], breakage: Breakage::Brittle, regions: Some(vec![0]) });
+        // Torn far beyond its strength: it would break if the law carried it.
+        m.elements.position[1] = add(m.elements.reference[1], [0.5, 0.3]);
+        let f = forces(&m, &mut law);
+        assert!(f.translation.iter().all(|t| *t == [0.0, 0.0]) && f.rotation.iter().all(|r| *r == 0.0));
+        let (mut failed, mut lines) = (Vec::new(), LineSet::default());
+        law.failed_links(&m, &mut failed);
+        law.lines(&mut lines);
+        assert!(failed.is_empty() && lines.lines.is_empty() && law.max_pair_stiffness(&m) == 0.0 && law.energy().elastic == 0.0);
+        // The same link inside the regions does.
+        let mut law = PoreSprings::new(&m, PoreSpringParams { c1: vec![1.0], c2: vec![0.5], breakage: Breakage::Brittle, regions: Some(vec![0, 1]) });
+        assert!(norm(forces(&m, &mut law).translation[1]) > 0.0);
+        law.failed_links(&m, &mut failed);
+        assert_eq!(failed.len(), 1);
     }
 
     #[test]

@@ -38,7 +38,7 @@ pub(crate) fn material(e: f64, nu: f64, rho: f64) -> Material {
 
 pub(crate) fn pore(model: &Model, c1: f64, c2: f64, breakage: Breakage) -> PoreSprings {
     let n = model.materials.len();
-    PoreSprings::new(model, PoreSpringParams { c1: vec![c1; n], c2: vec![c2; n], breakage })
+    PoreSprings::new(model, PoreSpringParams { c1: vec![c1; n], c2: vec![c2; n], breakage, regions: None })
 }
 
 /// A model of one material from discs and their tributary areas (unit depth).
