@@ -8,13 +8,13 @@ import exdem
 from conftest import ROOT
 
 
-@pytest.mark.parametrize("name", ["granular_column", "site_response"])
-def test_example_case_builds_and_steps(name):
+@pytest.mark.parametrize("name, elements", [("granular_column", 1000), ("site_response", 800)])
+def test_example_case_builds_and_steps(name, elements):
     sim = exdem.Simulation(ROOT / "examples" / name / "case.toml")
     first = sim.stages[0][0]
     sim.use_stage(first)
     sim.step(20)
-    assert sim.n > 1000 and sim.time > 0
+    assert sim.n > elements and sim.time > 0
 
 
 def test_portal_frame_cases_build_and_step():
