@@ -65,12 +65,16 @@ def test_a_short_demo_run_writes_its_outputs(tmp_path):
     # The base is driven: the free-field base moves during the short shaking stage.
     base = read_sensor(tmp_path / "sensor_base.csv")
     assert np.abs(base["vx"]).max() > 0
-    written = post(tmp_path, tmp_path / "post", figures=False)
+    with np.errstate(divide="ignore"):  # the base is held vertically: no vertical ratio
+        written = post(tmp_path, tmp_path / "post", figures=False)
     names = {p.name for p in written}
     assert {"transfer_surface_base.csv", "drift_beam.csv", "spectra_beam.csv"} <= names
-    # Links: the pore springs draw the frame's links only; none joins frame and soil.
+    # Links: the soil's and the frame's, none from one to the other (they touch by contact).
     links = np.genfromtxt(tmp_path / "links_final.csv", delimiter=",", names=True)
     sim = exdem.Simulation(short_case())
-    soil = set(np.concatenate([sim.groups["gravel"], sim.groups["clay"]]).tolist())
-    assert len(links) > 100 and not any(int(i) in soil or int(j) in soil for i, j in zip(links["i"], links["j"]))
-    assert json.loads((tmp_path / "summary.json").read_text())["links"] > len(links)
+    soil = np.zeros(sim.n, dtype=bool)
+    soil[np.concatenate([sim.groups["gravel"], sim.groups["clay"]])] = True
+    i, j = links["i"].astype(int), links["j"].astype(int)
+    assert (soil[i] == soil[j]).all()
+    assert (soil[i]).sum() > 1000 and (~soil[i]).sum() > 300
+    assert json.loads((tmp_path / "summary.json").read_text())["links"] == len(links)
