@@ -47,18 +47,25 @@ def broken_links(out: Path):
 
 
 def animate(out: Path, start: float, path: Path) -> None:
-    """The deposit (horizontal displacement since the record started) and the frame at its true
-    positions, side by side."""
+    """The deposit (horizontal displacement relative to the base since the record started) and the
+    frame at its true positions, side by side."""
     frames = [(t, x, f) for t, x, f in read_frames(out, ("displacement", "radius", "continuum")) if t >= start - 1e-9]
     soil = frames[0][2]["continuum"] > 0.5  # the elastic-wave law's elements
     t_broken, n_broken = broken_links(out)
-    ref = frames[0][2]["displacement"][soil, 0]
-    scale = max(np.abs(f["displacement"][soil, 0] - ref).max() for _, _, f in frames) or 1.0
+    z = frames[0][1][soil, 1]
+    base_row = z < z.min() + 0.1
+
+    def relative(f):
+        u = f["displacement"][soil, 0]
+        return u - u[base_row].mean()
+
+    ref = relative(frames[0][2])
+    scale = max(np.abs(relative(f) - ref).max() for _, _, f in frames) or 1.0
     fig, (ax, zoom) = plt.subplots(1, 2, figsize=(11, 3.9), width_ratios=[2.2, 1], constrained_layout=True)
     x0 = frames[0][1]
     sc = ax.scatter(x0[soil, 0], x0[soil, 1], c=np.zeros(soil.sum()), s=12, cmap="RdBu_r", vmin=-scale, vmax=scale)
     frame_dots = ax.scatter(x0[~soil, 0], x0[~soil, 1], s=1, c="k")
-    fig.colorbar(sc, ax=ax, label="soil u_x since the record started (m)")
+    fig.colorbar(sc, ax=ax, label="soil u_x − base u_x (m)")
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("z (m)")
@@ -67,7 +74,7 @@ def animate(out: Path, start: float, path: Path) -> None:
     def draw(k):
         t, x, f = frames[k]
         sc.set_offsets(x[soil])
-        sc.set_array(f["displacement"][soil, 0] - ref)
+        sc.set_array(relative(f) - ref)
         frame_dots.set_offsets(x[~soil])
         zoom.clear()
         zoom.add_collection(PatchCollection([Circle(c, r) for c, r in zip(x, f["radius"])], facecolor=np.where(soil, "0.8", "0.3"), edgecolor="none"))
