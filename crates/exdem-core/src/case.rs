@@ -241,11 +241,9 @@ pub struct ElasticWaveSpec {
     /// Break links by the stress across them (tension, Mohr–Coulomb) with the materials' strengths.
     #[serde(default)]
     pub failure: bool,
-    /// "stress" (default) or "strain" (then `tensile_strain` and `shear_strain` are needed).
+    /// "stress" (default) or "strain".
     #[serde(default)]
     pub criterion: CriterionSpec,
-    pub tensile_strain: Option<f64>,
-    pub shear_strain: Option<f64>,
     /// Regions whose elements form the continuum (default: all); links to other elements are
     /// left to the other laws.
     pub regions: Option<Vec<String>>,
@@ -1125,14 +1123,7 @@ impl CaseFile {
             let regions = wave_scope.flatten();
             let criterion = match ew.criterion {
                 CriterionSpec::Stress => FailureCriterion::Stress,
-                CriterionSpec::Strain => {
-                    let strain = |key: &str, v: Option<f64>| match v {
-                        Some(x) if x > 0.0 && x.is_finite() => Ok(x),
-                        Some(x) => Err(Error::input(format!("laws.elastic_wave.{key}"), x, "must be a finite number > 0")),
-                        None => Err(Error::input(format!("laws.elastic_wave.{key}"), "missing", "criterion = \"strain\" needs tensile_strain and shear_strain")),
-                    };
-                    FailureCriterion::Strain { tensile: strain("tensile_strain", ew.tensile_strain)?, shear: strain("shear_strain", ew.shear_strain)? }
-                }
+                CriterionSpec::Strain => FailureCriterion::Strain,
             };
             let params = ElasticWaveParams {
                 gradient: ew.gradient,

@@ -1,15 +1,16 @@
 //! Verification of the elastic-wave interaction (Suzuki–Hakuno): patch test, two-disc check,
-//! momentum, energy, rigid rotation.
+//! momentum, energy, rigid rotation, free surface, fracture.
 
 use std::f64::consts::PI;
 
 use super::{result, Case, CaseResult};
 use crate::error::{Error, Result};
 use crate::geom::{norm, sub, Vec2};
-use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, ForceForm, Gradient, PaperModulus};
+use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, FailureCriterion, ForceForm, Gradient, PaperModulus};
 use crate::laws::{Dofs, Interaction};
 use crate::material::Material;
-use crate::model::{Links, Model};
+use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
+use crate::model::{dof, Links, Model};
 use crate::packing::{self, Disc, Lattice, Polygon, RadiusDistribution, RandomSpec};
 use crate::simulation::Simulation;
 
@@ -21,6 +22,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.energy", run: energy },
         Case { id: "wave.rigid_rotation", run: rigid_rotation },
         Case { id: "wave.free_surface", run: free_surface },
+        Case { id: "wave.fracture", run: fracture },
     ]
 }
 
@@ -275,7 +277,7 @@ fn two_disc() -> Result<CaseResult> {
 fn free_block(force: ForceForm, steps: usize, safety: f64, smooth: bool) -> Result<(Simulation, Vec<(f64, [f64; 2], f64, f64)>)> {
     let (w, h, r) = (0.6, 0.4, 0.02);
     let model = block(material(0.3), Packing::Random, w, h, r, 11)?;
-    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Corrected, force, 0.1, true))];
+    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Cell, force, 0.1, true))];
     let mut sim = Simulation::new(model, laws, vec![], [0.0, 0.0], 1.0)?;
     let mut rnd = xorshift(0x2545_F491_4F6C_DD1D);
     let e = &mut sim.model.elements;
@@ -344,7 +346,7 @@ fn momentum() -> Result<CaseResult> {
     }
     let mut imbalance = Vec::new();
     for form in [ForceForm::Conservative, ForceForm::Paper] {
-        let mut l = law(&model, Gradient::Corrected, form, 0.1, true);
+        let mut l = law(&model, Gradient::Cell, form, 0.1, true);
         let f = forces(&mut l, &model);
         let net = f.translation.iter().fold([0.0; 2], |s, q| [s[0] + q[0], s[1] + q[1]]);
         let largest = f.translation.iter().map(|&q| norm(q)).fold(0.0, f64::max);
@@ -401,13 +403,13 @@ fn rigid_rotation() -> Result<CaseResult> {
     let mut working = model.clone();
     // Working force: a 1e-4 uniaxial strain of the same block.
     deform(&mut working, [1.0 + 1e-4, 0.0, 0.0, 1.0]);
-    let mut l = law(&working, Gradient::Corrected, ForceForm::Conservative, 0.1, true);
+    let mut l = law(&working, Gradient::Cell, ForceForm::Conservative, 0.1, true);
     let f_work = forces(&mut l, &working).translation.iter().map(|&f| norm(f)).fold(0.0, f64::max);
     let (mut angles, mut ratio) = (vec![], vec![]);
     let mut worst: f64 = 0.0;
     let mut rotated = model.clone();
     let mut l = ElasticWave::new(&rotated, ElasticWaveParams { failure: true, ..Default::default() });
-    let mut small = law(&rotated, Gradient::Corrected, ForceForm::Conservative, 0.1, false);
+    let mut small = law(&rotated, Gradient::Cell, ForceForm::Conservative, 0.1, false);
     let mut small_ratio = vec![];
     let mut broken = Vec::new();
     for k in 0..=18 {
@@ -441,7 +443,7 @@ fn rigid_rotation() -> Result<CaseResult> {
 /// Resultant x-force on the elements right of the middle of a uniformly strained free block,
 /// against σ_xx H l, the traction the cut must carry.
 fn half_block_resultant(model: &Model, form: ForceForm, h: f64) -> f64 {
-    let mut l = law(model, Gradient::Corrected, form, 0.1, false);
+    let mut l = law(model, Gradient::Cell, form, 0.1, false);
     let f = forces(&mut l, model);
     let e = &model.elements;
     let mid = e.reference.iter().map(|p| p[0]).fold(0.0, f64::max) / 2.0;
@@ -457,7 +459,7 @@ fn free_surface() -> Result<CaseResult> {
     let e = &model.elements;
     let height = (0..e.len()).map(|i| e.reference[i][1] + e.radius[i]).fold(0.0, f64::max);
     let carried: Vec<f64> = [ForceForm::Conservative, ForceForm::Paper].into_iter().map(|form| half_block_resultant(&model, form, height)).collect();
-    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Corrected, ForceForm::Conservative, 0.1, true))];
+    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(law(&model, Gradient::Cell, ForceForm::Conservative, 0.1, true))];
     let mut sim = Simulation::new(model, laws, vec![], [0.0, 0.0], 1.0)?;
     sim.dt = 0.5 * sim.critical_step().dt_critical;
     sim.damping = crate::simulation::Damping { local: 0.7, ..Default::default() };
@@ -485,6 +487,125 @@ fn free_surface() -> Result<CaseResult> {
     ))
 }
 
+/// What one pull-apart test measured.
+struct Pull {
+    peak: f64,
+    broken: usize,
+    at_notch: usize,
+    tension: usize,
+    residual: f64,
+    series: Vec<(String, Vec<f64>)>,
+}
+
+/// A hexagonal block pulled apart, with one weaker column of elements across the middle (90 %
+/// of the tensile strength), brittle link failure on `criterion`.
+fn pull_apart(criterion: FailureCriterion) -> Result<Pull> {
+    let (w, h, r, strength) = (0.6, 0.3, 0.01, 1e5);
+    let mut rock = material(0.25);
+    rock.tensile_strength = strength;
+    rock.cohesion = 1e3 * strength;
+    let mut notch = rock.clone();
+    notch.name = "notch".into();
+    notch.tensile_strength = 0.9 * strength;
+    let mut model = block(rock, Packing::Hexagonal, w, h, r, 0)?;
+    model.materials.push(notch);
+    let e = &mut model.elements;
+    let n = e.len();
+    let (xmin, xmax) = e.reference.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, p| (m.0.min(p[0]), m.1.max(p[0])));
+    let middle = 0.5 * (xmin + xmax);
+    for i in 0..n {
+        if (e.reference[i][0] - middle).abs() < 1.01 * r {
+            e.material[i] = 1;
+        }
+    }
+    let side = |right: bool| -> Vec<u32> { (0..n as u32).filter(|&i| if right { e.reference[i as usize][0] > xmax - 1.5 * r } else { e.reference[i as usize][0] < xmin + 1.5 * r }).collect() };
+    let (left, right) = (side(false), side(true));
+    let corner = *left.iter().min_by(|&&a, &&b| e.reference[a as usize][1].total_cmp(&e.reference[b as usize][1])).unwrap_or(&0);
+    let speed = 5e-3;
+    let conditions = vec![
+        BoundaryCondition { group: "left".into(), elements: left, dofs: dof::X, prescription: Prescription::Fixed },
+        BoundaryCondition { group: "corner".into(), elements: vec![corner], dofs: dof::Z, prescription: Prescription::Fixed },
+        BoundaryCondition { group: "right".into(), elements: right, dofs: dof::X, prescription: Prescription::Velocity(TimeFunction::Constant(speed)) },
+    ];
+    let params = ElasticWaveParams { failure: true, criterion, ..Default::default() };
+    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(ElasticWave::new(&model, params))];
+    let mut sim = Simulation::new(model, laws, conditions, [0.0, 0.0], 1.0)?;
+    sim.dt = 0.5 * sim.critical_step().dt_critical;
+    sim.damping.local = 0.7;
+    // The mean σ_xx of the elements away from the loaded columns and the notch.
+    let probe: Vec<usize> = (0..n)
+        .filter(|&i| {
+            let x = sim.model.elements.reference[i][0];
+            (x - middle).abs() > 5.0 * r && x > xmin + 5.0 * r && x < xmax - 5.0 * r
+        })
+        .collect();
+    let mean_stress = |sim: &Simulation| {
+        let fields = sim.element_fields();
+        let s = &fields.iter().find(|(name, _)| name == "stress_xx").expect("the law writes stress_xx").1;
+        probe.iter().map(|&i| s[i]).sum::<f64>() / probe.len() as f64
+    };
+    // Pull to twice the notch's failure strain in plane strain uniaxial stress.
+    let strain = 0.9 * strength / sim.model.materials[0].youngs_modulus;
+    let steps = (2.0 * strain * (xmax - xmin) / speed / sim.dt) as usize;
+    let (mut time, mut stress, mut count) = (vec![], vec![], vec![]);
+    let mut peak = 0.0f64;
+    for k in 0..steps {
+        sim.step()?;
+        let s = mean_stress(&sim);
+        peak = peak.max(s);
+        if k % (steps / 300).max(1) == 0 {
+            time.push(sim.time);
+            stress.push(s);
+            count.push(sim.model.links.broken_count() as f64);
+        }
+    }
+    let (links, e) = (&sim.model.links, &sim.model.elements);
+    let failed: Vec<usize> = (0..links.len()).filter(|&k| links.state[k] == crate::model::LinkState::Broken).collect();
+    let at_notch = failed
+        .iter()
+        .filter(|&&k| {
+            let [i, j] = links.pairs[k];
+            (0.5 * (e.reference[i as usize][0] + e.reference[j as usize][0]) - middle).abs() < 2.0 * r
+        })
+        .count();
+    let tension = failed.iter().filter(|&&k| links.failure_mode[k] == crate::model::FailureMode::Tension as u8).count();
+    Ok(Pull { peak, broken: failed.len(), at_notch, tension, residual: mean_stress(&sim).abs() / peak, series: vec![("time".into(), time), ("stress".into(), stress), ("broken".into(), count)] })
+}
+
+fn fracture() -> Result<CaseResult> {
+    let stress = pull_apart(FailureCriterion::Stress)?;
+    let strain = pull_apart(FailureCriterion::Strain)?;
+    // Stress criterion: the links along the load fail when σ_xx reaches the notch's 0.9 f_t.
+    let reference = 0.9e5;
+    // Pass: the right peak, and a clean split at the notch (every broken link there, in tension,
+    // the pieces free of stress afterwards).
+    let clean = |p: &Pull| p.broken > 0 && p.at_notch == p.broken && p.tension == p.broken && p.residual < 0.01;
+    let error = if clean(&stress) { (stress.peak - reference).abs() / reference } else { f64::INFINITY };
+    let mut series = stress.series.clone();
+    series.extend(strain.series.into_iter().map(|(name, v)| (format!("{name}_strain_criterion"), v)));
+    Ok(result(
+        "wave.fracture",
+        &format!(
+            "peak mean σ_xx of a hexagonal block pulled apart (brittle links, stress criterion, cell gradient) against the tensile strength of its weaker middle column, and a clean split there; broken links {} ({} within 2 r of the notch, {} in tension), mean σ_xx after / peak {:.2}{}. Strain criterion (f_t/E) on the same block: peak {:.4} of 0.9 f_t/(1 − ν²), {} links broken, {} at the notch, residual {:.2}",
+            stress.broken,
+            stress.at_notch,
+            stress.tension,
+            stress.residual,
+            if clean(&stress) { "" } else { " — NOT a clean split: links also break away from the notch after the first crack" },
+            strain.peak / (reference / (1.0 - 0.25f64.powi(2))),
+            strain.broken,
+            strain.at_notch,
+            strain.residual
+        ),
+        "a link fails when n·σ̄n reaches the tensile strength; under uniaxial stress the links along the load carry σ_xx",
+        reference,
+        stress.peak,
+        error,
+        0.02,
+        series,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     fn check(id: &str) {
@@ -492,6 +613,14 @@ mod tests {
         let r = (case.run)().unwrap();
         println!("{id}: {} measured {:.3e} error {:.3e}", r.measures, r.measured, r.error);
         assert!(r.passed, "{id}: {} — measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measures, r.measured, r.reference, r.error, r.tolerance);
+    }
+
+    #[test]
+    fn fracture_starts_at_the_notch_strength() {
+        // The registered case also demands a clean split, which is not met (docs/verification.md).
+        let p = super::pull_apart(crate::laws::elastic_wave::FailureCriterion::Stress).unwrap();
+        assert!((p.peak / 0.9e5 - 1.0).abs() < 0.02, "peak {} of 0.9 f_t", p.peak / 0.9e5);
+        assert!(p.at_notch > 0 && p.tension == p.broken);
     }
 
     #[test]

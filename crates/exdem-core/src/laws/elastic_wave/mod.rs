@@ -103,9 +103,10 @@ pub enum FailureCriterion {
     /// The mean stress of the two elements on the link's plane against the weaker material's
     /// tensile strength and Mohr–Coulomb shear strength.
     Stress,
-    /// The link's own strain: tension when (|x_j − x_i| − L0)/L0 exceeds `tensile`, shear when
-    /// the tangential part of the corotated relative displacement over L0 exceeds `shear`.
-    Strain { tensile: f64, shear: f64 },
+    /// The link's own strain against the weaker material's strength over its modulus: tension
+    /// when (|x_j − x_i| − L0)/L0 exceeds f_t/E, shear when the tangential part of the corotated
+    /// relative displacement over L0 exceeds c/G.
+    Strain,
 }
 
 /// Default hourglass coefficient α (see docs/theory.md: lifts the odd–even modes, changes wave
@@ -161,6 +162,7 @@ pub struct ElasticWave {
     paper_modulus: Vec<f64>,
     /// Tensile strength, cohesion (Pa) and tan φ per element.
     strength: Vec<[f64; 3]>,
+    young: Vec<f64>,
     /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
     held: Vec<bool>,
     work: Work,
@@ -244,6 +246,7 @@ impl ElasticWave {
         let strength = (0..n).map(|i| [mat(i).tensile_strength, mat(i).cohesion, mat(i).friction_coefficient()]).collect();
         ElasticWave {
             strength,
+            young: (0..n).map(|i| mat(i).youngs_modulus).collect(),
             weight: (0..n).map(|i| e.area[i] * model.depth).collect(),
             stars,
             faces,
@@ -533,7 +536,10 @@ impl Interaction for ElasticWave {
                     continue;
                 }
                 let d = sub(e.position[j], e.position[i]);
-                if let FailureCriterion::Strain { tensile, shear } = self.params.criterion {
+                if self.params.criterion == FailureCriterion::Strain {
+                    let (si, sj) = (self.strength[i], self.strength[j]);
+                    let tensile = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
+                    let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
                     let reference = stars.d[s];
                     let length = norm(reference);
                     // The mean rotation of the two elements takes the rigid part out of the slip.

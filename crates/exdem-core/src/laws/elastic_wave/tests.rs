@@ -161,12 +161,15 @@ fn a_broken_star_rebuilds_and_isolated_elements_become_dem() {
 
 /// Links of a hexagonal block under x = F X that fail on their own strain.
 fn strain_failures(f: [f64; 4], tensile: f64, shear: f64) -> (Model, Vec<LinkFailure>) {
-    let mut model = block(material(0.25), Packing::Hexagonal, 0.3, 0.3, 0.03, 0).unwrap();
+    let mut mat = material(0.25);
+    mat.tensile_strength = tensile * mat.youngs_modulus;
+    mat.cohesion = shear * mat.shear_modulus();
+    let mut model = block(mat, Packing::Hexagonal, 0.3, 0.3, 0.03, 0).unwrap();
     for i in 0..model.elements.len() {
         let [x, z] = model.elements.reference[i];
         model.elements.position[i] = [f[0] * x + f[1] * z, f[2] * x + f[3] * z];
     }
-    let params = ElasticWaveParams { failure: true, criterion: FailureCriterion::Strain { tensile, shear }, ..Default::default() };
+    let params = ElasticWaveParams { failure: true, criterion: FailureCriterion::Strain, ..Default::default() };
     let mut law = ElasticWave::new(&model, params);
     let mut out = Dofs::zeros(model.elements.len());
     law.add_forces(&model, 0.0, &mut out);
