@@ -69,6 +69,27 @@ pub enum Prescription {
     Acceleration(TimeFunction),
 }
 
+impl Prescription {
+    /// What the prescription does over a half step `h` ending at `t`: sets the velocity
+    /// (`true`, velocity at `t`) or adds `h` × an acceleration (`false`, acceleration at the middle).
+    pub fn over_half_step(&self, t: f64, h: f64) -> (bool, f64) {
+        match self {
+            Prescription::Fixed => (true, 0.0),
+            Prescription::Velocity(f) => (true, f.at(t)),
+            Prescription::Acceleration(f) => (false, f.at(t - 0.5 * h)),
+        }
+    }
+}
+
+/// The velocity after a half step `h` from `old` under a prescription's [`Prescription::over_half_step`].
+pub fn prescribed_velocity(old: f64, h: f64, (is_velocity, value): (bool, f64)) -> f64 {
+    if is_velocity {
+        value
+    } else {
+        old + h * value
+    }
+}
+
 /// One prescription on some degrees of freedom (`model::dof` bits) of a set of elements.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BoundaryCondition {
@@ -90,39 +111,67 @@ pub struct AbsorbingBoundary {
     pub dashpot: Vec<[f64; 2]>,
     /// Free-field (outcrop) velocity along x and z; `None`: a quiet boundary.
     pub input: [Option<TimeFunction>; 2],
+    /// Axis of the edge's outward normal (0 = x, 1 = z).
+    pub normal_axis: usize,
+}
+
+/// Each point's share of a line through the sorted positions `s`: half the distance to its
+/// neighbours, the end points reaching out by `reach` (lower end, upper end).
+pub fn shares(s: &[f64], reach: [f64; 2]) -> Vec<f64> {
+    let n = s.len();
+    (0..n)
+        .map(|k| {
+            let lo = if k == 0 { s[0] - reach[0] } else { 0.5 * (s[k - 1] + s[k]) };
+            let hi = if k + 1 == n { s[k] + reach[1] } else { 0.5 * (s[k] + s[k + 1]) };
+            hi - lo
+        })
+        .collect()
+}
+
+/// The elements of an edge sorted along it (axis `along`) and each one's share of the edge's
+/// length: half the distance to its neighbours, the end elements reaching out by their radius.
+pub fn edge_shares(model: &crate::model::Model, elements: &[u32], along: usize) -> (Vec<u32>, Vec<f64>) {
+    let e = &model.elements;
+    let mut order = elements.to_vec();
+    order.sort_by(|&a, &b| e.reference[a as usize][along].total_cmp(&e.reference[b as usize][along]));
+    let s: Vec<f64> = order.iter().map(|&i| e.reference[i as usize][along]).collect();
+    let reach = [e.radius[order[0] as usize], e.radius[order[order.len() - 1] as usize]];
+    let lengths = shares(&s, reach);
+    (order, lengths)
+}
+
+/// Lysmer–Kuhlemeyer dashpots (N s/m along x and z) of elements with edge shares `length` (m) on an
+/// edge with outward normal along `normal_axis`: ρV_p L l normal to the edge, ρV_s L l along it.
+pub fn lysmer_dashpots(model: &crate::model::Model, elements: &[u32], length: &[f64], normal_axis: usize) -> Vec<[f64; 2]> {
+    elements
+        .iter()
+        .zip(length)
+        .map(|(&i, &l)| {
+            let m = model.material_of(i as usize);
+            let (vp, vs) = (m.p_wave_speed(model.plane), (m.shear_modulus() / m.density).sqrt());
+            let mut c = [0.0; 2];
+            c[normal_axis] = m.density * vp * l * model.depth;
+            c[1 - normal_axis] = m.density * vs * l * model.depth;
+            c
+        })
+        .collect()
 }
 
 impl AbsorbingBoundary {
     /// Dashpots for `elements` on an edge with outward normal along `normal_axis` (0 = x, 1 = z):
-    /// each element's share of the edge is half the distance to its neighbours along the edge
-    /// (the end elements reach out by their radius), times the model depth.
+    /// each element's share of the edge ([`edge_shares`]) times the model depth.
     pub fn lysmer(model: &crate::model::Model, group: &str, elements: Vec<u32>, normal_axis: usize, input: [Option<TimeFunction>; 2]) -> Result<AbsorbingBoundary> {
         if elements.is_empty() {
             return Err(Error::input(format!("absorbing[{group}].group"), group, "the group is empty"));
         }
-        let e = &model.elements;
-        let along = 1 - normal_axis;
-        let mut order: Vec<u32> = elements.clone();
-        order.sort_by(|&a, &b| e.reference[a as usize][along].total_cmp(&e.reference[b as usize][along]));
-        let s: Vec<f64> = order.iter().map(|&i| e.reference[i as usize][along]).collect();
-        let n = order.len();
-        let mut dashpot = vec![[0.0; 2]; n];
-        for k in 0..n {
-            let i = order[k] as usize;
-            let lo = if k == 0 { s[0] - e.radius[i] } else { 0.5 * (s[k - 1] + s[k]) };
-            let hi = if k + 1 == n { s[k] + e.radius[i] } else { 0.5 * (s[k] + s[k + 1]) };
-            let m = model.material_of(i);
-            let (vp, vs) = (m.p_wave_speed(model.plane), (m.shear_modulus() / m.density).sqrt());
-            let length = (hi - lo) * model.depth;
-            dashpot[k][normal_axis] = m.density * vp * length;
-            dashpot[k][along] = m.density * vs * length;
-        }
+        let (order, length) = edge_shares(model, &elements, 1 - normal_axis);
+        let dashpot = lysmer_dashpots(model, &order, &length, normal_axis);
         for (d, f) in input.iter().enumerate() {
             if let Some(f) = f {
                 f.validate(&format!("absorbing[{group}].input[{d}]"))?;
             }
         }
-        Ok(AbsorbingBoundary { group: group.to_string(), elements: order, dashpot, input })
+        Ok(AbsorbingBoundary { group: group.to_string(), elements: order, dashpot, input, normal_axis })
     }
 }
 

@@ -7,6 +7,7 @@ use serde::Deserialize;
 
 use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription, TimeFunction};
 use crate::error::{Error, Result};
+use crate::free_field::FreeFieldBoundary;
 use crate::geom::Wall;
 use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, ForceForm, Gradient, PaperModulus};
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
@@ -44,6 +45,8 @@ pub struct CaseFile {
     pub absorbing: Vec<AbsorbingSpec>,
     #[serde(default)]
     pub tie: Vec<TieSpec>,
+    #[serde(default)]
+    pub free_field: Vec<FreeFieldSpec>,
     #[serde(default)]
     pub time: TimeSpec,
     pub stage: Vec<StageSpec>,
@@ -425,6 +428,15 @@ pub struct TieSpec {
     /// Two groups of equal size, paired by their reference height z.
     pub a: String,
     pub b: String,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct FreeFieldSpec {
+    /// The elements of a lateral side, coupled to a free-field column built from them.
+    pub group: String,
+    /// Outward normal of the side: "-x" (left) or "+x" (right).
+    pub normal: String,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -1172,6 +1184,19 @@ impl CaseFile {
             ties.extend(a.into_iter().zip(b).map(|(p, q)| [p, q]));
         }
         sim.set_ties(ties)?;
+        let mut sides = Vec::new();
+        for (k, f) in self.free_field.iter().enumerate() {
+            let at = format!("free_field[{k}]");
+            let g = lookup(format!("{at}.group"), &f.group, &group_refs)?;
+            let normal = match f.normal.as_str() {
+                "-x" => -1.0,
+                "+x" => 1.0,
+                other => return Err(Error::input(format!("{at}.normal"), other, "one of \"-x\", \"+x\" (free-field columns stand beside lateral sides)")),
+            };
+            let m = &sim.model;
+            sides.push(FreeFieldBoundary::new(m, &sim.conditions, &sim.absorbing, &at, &f.group, &m.groups.members[g], normal)?);
+        }
+        sim.set_free_field(sides);
 
         if self.stage.is_empty() {
             return Err(Error::input("stage", "[]", "define at least one [[stage]]"));

@@ -9,6 +9,7 @@
 pub mod boundary;
 pub mod contact;
 pub mod error;
+pub mod free_field;
 pub mod geom;
 pub mod laws;
 pub mod material;

@@ -3,8 +3,9 @@
 
 use rayon::prelude::*;
 
-use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription};
+use crate::boundary::{prescribed_velocity, AbsorbingBoundary, BoundaryCondition};
 use crate::error::{Error, Result};
+use crate::free_field::FreeFieldBoundary;
 use crate::geom::{add, scale, Vec2};
 use crate::laws::{Dofs, Interaction, LineSet, LinkFailure};
 use crate::model::{dof, FailureMode, Model};
@@ -80,6 +81,13 @@ pub struct CriticalStep {
 
 const NO_BC: u16 = u16::MAX;
 
+/// The velocity of a free dof after a half step `h` under `force`, with mass damping α and a
+/// boundary dashpot c taken implicitly (stable for any α, c).
+pub(crate) fn damped_velocity(old: f64, h: f64, m: f64, alpha: f64, dashpot: f64, force: f64) -> f64 {
+    let damp = 0.5 * h * (alpha + dashpot / m);
+    (old * (1.0 - damp) + h * force / m) / (1.0 + damp)
+}
+
 /// Elements per parallel chunk of the kick; fixed so that the energy books do not depend on the
 /// number of threads.
 const KICK_CHUNK: usize = 1024;
@@ -89,6 +97,8 @@ pub struct Simulation {
     pub laws: Vec<Box<dyn Interaction>>,
     pub conditions: Vec<BoundaryCondition>,
     pub absorbing: Vec<AbsorbingBoundary>,
+    /// Lateral sides coupled to free-field columns.
+    pub free_field: Vec<FreeFieldBoundary>,
     /// Pairs of elements whose dofs move together (tied side columns of a 1-D site response).
     pub ties: Vec<[u32; 2]>,
     pub gravity: Vec2,
@@ -135,6 +145,7 @@ impl Simulation {
             laws,
             conditions,
             absorbing: Vec::new(),
+            free_field: Vec::new(),
             ties: Vec::new(),
             gravity,
             damping: Damping::default(),
@@ -197,15 +208,27 @@ impl Simulation {
 
     /// Install absorbing boundaries (replacing any before).
     pub fn set_absorbing(&mut self, boundaries: Vec<AbsorbingBoundary>) {
+        self.absorbing = boundaries;
+        self.sum_dashpots();
+    }
+
+    /// Install free-field sides (replacing any before).
+    pub fn set_free_field(&mut self, boundaries: Vec<FreeFieldBoundary>) {
+        self.free_field = boundaries;
+        self.sum_dashpots();
+    }
+
+    /// Each element's dashpots from every absorbing edge and free-field side it is on.
+    fn sum_dashpots(&mut self) {
         self.absorb_c.fill([0.0; 2]);
-        for b in &boundaries {
-            for (&i, c) in b.elements.iter().zip(&b.dashpot) {
+        let edges = self.absorbing.iter().map(|b| (&b.elements, &b.dashpot));
+        for (elements, dashpot) in edges.chain(self.free_field.iter().map(|f| (&f.elements, &f.dashpot))) {
+            for (&i, c) in elements.iter().zip(dashpot) {
                 for d in 0..2 {
                     self.absorb_c[i as usize][d] += c[d];
                 }
             }
         }
-        self.absorbing = boundaries;
     }
 
     /// Tie pairs of elements so that they move together; an element may be in one tie only.
@@ -337,21 +360,29 @@ impl Simulation {
         out
     }
 
-    /// Half a velocity update over `h` ending at time `t`.
-    fn kick(&mut self, h: f64, t: f64) {
+    /// Half a velocity update over `h` ending at time `t`, the first (`half` = 0) or second of the step.
+    fn kick(&mut self, h: f64, t: f64, half: usize) {
         self.bc_values.clear();
         for bc in &self.conditions {
-            self.bc_values.push(match &bc.prescription {
-                Prescription::Fixed => (true, 0.0),
-                Prescription::Velocity(f) => (true, f.at(t)),
-                Prescription::Acceleration(f) => (false, f.at(t - 0.5 * h)),
-            });
+            self.bc_values.push(bc.prescription.over_half_step(t, h));
         }
-        // Free-field drive of absorbing boundaries at the middle of the half step.
+        // Free-field drive of absorbing boundaries at the middle of the half step, and of the
+        // free-field sides over the half step; an element may be on several.
+        for &i in self.absorbing.iter().flat_map(|b| &b.elements).chain(self.free_field.iter().flat_map(|f| &f.elements)) {
+            self.absorb_drive[i as usize] = [0.0; 2];
+        }
         for b in &self.absorbing {
             for (&i, c) in b.elements.iter().zip(&b.dashpot) {
                 for d in 0..2 {
-                    self.absorb_drive[i as usize][d] = b.input[d].as_ref().map_or(0.0, |f| c[d] * f.at(t - 0.5 * h));
+                    self.absorb_drive[i as usize][d] += b.input[d].as_ref().map_or(0.0, |f| c[d] * f.at(t - 0.5 * h));
+                }
+            }
+        }
+        for f in &self.free_field {
+            for (k, &i) in f.elements.iter().enumerate() {
+                let drive = f.drive(k, half);
+                for d in 0..2 {
+                    self.absorb_drive[i as usize][d] += drive[d];
                 }
             }
         }
@@ -383,8 +414,7 @@ impl Simulation {
                         let old = *v;
                         let c = bc_of[i][d];
                         if c != NO_BC {
-                            let (is_velocity, value) = bc_values[c as usize];
-                            *v = if is_velocity { value } else { old + h * value };
+                            *v = prescribed_velocity(old, h, bc_values[c as usize]);
                             // Work of the reaction that enforces the motion.
                             let reaction = m * (*v - old) / h - force;
                             sums[2] += reaction * 0.5 * (old + *v) * h;
@@ -393,9 +423,7 @@ impl Simulation {
                         }
                         let (dashpot, drive) = if d < 2 { (absorb_c[i][d], absorb_drive[i][d]) } else { (0.0, 0.0) };
                         let local = -kappa * force.abs() * old.signum();
-                        // Mass damping and boundary dashpots are taken implicitly (stable for any α, c).
-                        let damp = 0.5 * h * (alpha + dashpot / m);
-                        let new = (old * (1.0 - damp) + h * (force + local + visc + drive) / m) / (1.0 + damp);
+                        let new = damped_velocity(old, h, m, alpha, dashpot, force + local + visc + drive);
                         let mean = 0.5 * (old + new);
                         sums[0] += (alpha * m * mean - local - visc) * mean * h;
                         sums[1] += dashpot * mean * mean * h;
@@ -419,7 +447,11 @@ impl Simulation {
         if !self.evaluated {
             self.evaluate(0.0);
         }
-        self.kick(0.5 * dt, self.time + 0.5 * dt);
+        // The free-field columns do not feel the model: advance them over the whole step first.
+        for f in &mut self.free_field {
+            f.column.advance(dt, self.time, &self.damping, self.gravity);
+        }
+        self.kick(0.5 * dt, self.time + 0.5 * dt, 0);
         {
             let e = &mut self.model.elements;
             e.position.par_iter_mut().zip(&e.velocity).for_each(|(x, v)| *x = add(*x, scale(*v, dt)));
@@ -432,7 +464,7 @@ impl Simulation {
         self.time += dt;
         self.step += 1;
         self.evaluate(dt);
-        self.kick(0.5 * dt, self.time);
+        self.kick(0.5 * dt, self.time, 1);
         self.check_stability()
     }
 
