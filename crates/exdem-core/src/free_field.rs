@@ -315,13 +315,13 @@ mod tests {
     const H: f64 = 20.0;
     const NODES: usize = 40;
 
-    /// A uniform column: nodes h apart from z = 0, each the centre of a cell h high, so that the
-    /// layer above the base node is H = NODES·h − h/2 thick.
+    /// A uniform column: nodes h apart from the base node at z = 0 (the boundary: no share below
+    /// it), the top node the centre of a cell h high, so that the layer is H = NODES·h − h/2 thick.
     fn uniform(base: [BaseDof; 2]) -> (FreeFieldColumn, Material) {
         let h = H / (NODES as f64 - 0.5);
         let m = test_material();
         let z = (0..NODES).map(|k| k as f64 * h).collect();
-        (FreeFieldColumn::new(z, [0.5 * h, 0.5 * h], &vec![&m; NODES], Plane::Strain, base), m)
+        (FreeFieldColumn::new(z, [0.0, 0.5 * h], &vec![&m; NODES], Plane::Strain, base), m)
     }
 
     fn ricker(t: f64) -> f64 {
@@ -333,6 +333,8 @@ mod tests {
     fn on_a_base_of_its_own_material_the_surface_moves_as_the_outcrop_delayed_by_the_travel_time() {
         // A uniform column on a compliant base of its own material is a half-space: the surface
         // velocity is the outcrop velocity H/V later, for S waves (x) and P waves (z) alike.
+        // Measured with 40 nodes (37 per wavelength at 2.5 f_c): 0.27 % (x) and 0.06 % (z) of the
+        // peak; with a half cell below the base node (as a side's lowest element has) 2.4 %.
         let times: Vec<f64> = (0..=1000).map(|k| k as f64 * 1e-3).collect();
         let input = TimeFunction::Table { time: times.clone(), value: times.iter().map(|&t| 1e-3 * ricker(t)).collect() };
         let absorbing = |impedance: f64| BaseDof::Absorbing { impedance, input: Some(input.clone()) };
