@@ -230,8 +230,9 @@ pub struct FreeFieldBoundary {
 impl FreeFieldBoundary {
     /// Couple `elements` (a lateral side with outward normal `normal` = ±1 along x) to a column
     /// built from them: one node per height (elements closer in height than half their smaller
-    /// radius share a node), each node in the material of its lowest element, the base node moving
-    /// as the side's lowest element is prescribed or absorbed (`conditions`, `absorbing`).
+    /// radius share a node), each node in the material of its lowest element, the top node's share
+    /// reaching up by the top element's radius, the base node moving as the side's lowest element
+    /// is prescribed or absorbed (`conditions`, `absorbing`).
     /// `at` names the case field for errors.
     pub fn new(model: &Model, conditions: &[BoundaryCondition], absorbing: &[AbsorbingBoundary], at: &str, group: &str, elements: &[u32], normal: f64) -> Result<FreeFieldBoundary> {
         let field = format!("{at}.group");
@@ -291,7 +292,10 @@ impl FreeFieldBoundary {
             }
         };
         let base = [base_dof(0, dof::X)?, base_dof(1, dof::Z)?];
-        let reach = [e.radius[lowest as usize], e.radius[order[order.len() - 1] as usize]];
+        // The base node is the boundary, with no share below it, as in a continuum column (a half
+        // cell below it, as the lowest element has, made the sides of the `seismic.free_field`
+        // section lag: 4.6 % of the peak against 3.3 % at 24 rows).
+        let reach = [0.0, e.radius[order[order.len() - 1] as usize]];
         let column = FreeFieldColumn::new(z, reach, &materials, model.plane, base);
         Ok(FreeFieldBoundary { group: group.to_string(), normal, elements: order, dashpot, area, node, column })
     }
@@ -334,7 +338,7 @@ mod tests {
         // A uniform column on a compliant base of its own material is a half-space: the surface
         // velocity is the outcrop velocity H/V later, for S waves (x) and P waves (z) alike.
         // Measured with 40 nodes (37 per wavelength at 2.5 f_c): 0.27 % (x) and 0.06 % (z) of the
-        // peak; with a half cell below the base node (as a side's lowest element has) 2.4 %.
+        // peak; with a half cell below the base node 2.4 %.
         let times: Vec<f64> = (0..=1000).map(|k| k as f64 * 1e-3).collect();
         let input = TimeFunction::Table { time: times.clone(), value: times.iter().map(|&t| 1e-3 * ricker(t)).collect() };
         let absorbing = |impedance: f64| BaseDof::Absorbing { impedance, input: Some(input.clone()) };

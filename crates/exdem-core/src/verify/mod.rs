@@ -2,6 +2,7 @@
 //! much it differs. `exdem verify` runs them; `cargo test` runs them too (tests at the bottom).
 
 pub mod dem;
+pub mod free_field;
 pub mod seismic;
 pub mod wave;
 pub mod wave_speed;
@@ -38,6 +39,7 @@ pub fn registry() -> Vec<Case> {
     cases.extend(wave::cases());
     cases.extend(wave_speed::cases());
     cases.extend(seismic::cases());
+    cases.extend(free_field::cases());
     cases.extend(pore::cases());
     cases.extend(members::cases());
     cases

@@ -19,8 +19,8 @@ pub fn cases() -> Vec<Case> {
     ]
 }
 
-const H: f64 = 20.0;
-const VS: f64 = 200.0;
+pub(super) const H: f64 = 20.0;
+pub(super) const VS: f64 = 200.0;
 const NU: f64 = 0.3;
 const RHO: f64 = 1800.0;
 /// Rows above the base row and elements per row. The side columns are tied, but their stars are
@@ -29,16 +29,21 @@ const RHO: f64 = 1800.0;
 const ROWS: usize = 46;
 const PER_ROW: usize = 32;
 
-/// A hexagonal column whose base row sits at z = 0 and whose cells reach z = H: rows h apart with
-/// (ROWS + ½) h = H, so the elastic layer between the base row and the free surface is H thick.
-/// Returns the case document; groups `base` (bottom row), `top` (top row), `left`, `right`.
 fn column(extra: Value) -> Value {
-    let h = H / (ROWS as f64 + 0.5);
+    strip(ROWS, PER_ROW, extra)
+}
+
+/// A hexagonal strip whose base row sits at z = 0 and whose cells reach z = H: `rows` rows h apart
+/// above the base row with (rows + ½) h = H, so the elastic layer between the base row and the
+/// free surface is H thick; `per_row` elements a row, tied sides. Returns the case document
+/// (`extra` replaces top-level keys); groups `base` (bottom row), `top` (top row), `left`, `right`.
+pub(super) fn strip(rows: usize, per_row: usize, extra: Value) -> Value {
+    let h = H / (rows as f64 + 0.5);
     let r = h / 3f64.sqrt();
     let (mut x, mut z, mut rad) = (vec![], vec![], vec![]);
     let (mut base, mut top, mut left, mut right) = (vec![], vec![], vec![], vec![]);
-    for row in 0..=ROWS {
-        for k in 0..PER_ROW {
+    for row in 0..=rows {
+        for k in 0..per_row {
             let i = x.len();
             x.push(if row % 2 == 0 { r + 2.0 * r * k as f64 } else { 2.0 * r + 2.0 * r * k as f64 });
             z.push(row as f64 * h);
@@ -46,13 +51,13 @@ fn column(extra: Value) -> Value {
             if row == 0 {
                 base.push(i);
             }
-            if row == ROWS {
+            if row == rows {
                 top.push(i);
             }
             if k == 0 {
                 left.push(i);
             }
-            if k == PER_ROW - 1 {
+            if k == per_row - 1 {
                 right.push(i);
             }
         }
@@ -63,7 +68,7 @@ fn column(extra: Value) -> Value {
         "model": {"plane": "strain", "gravity": [0.0, 0.0]},
         "material": [{"name": "soil", "E": 2.0 * g * (1.0 + NU), "nu": NU, "rho": RHO}],
         "region": [{"name": "column", "material": "soil", "packing": "explicit", "x": x, "z": z, "r": rad,
-                    "rectangle": [0.0, -0.5 * h, 2.0 * r * PER_ROW as f64, H]}],
+                    "rectangle": [0.0, -0.5 * h, 2.0 * r * per_row as f64, H]}],
         "group": [{"name": "base", "elements": base}, {"name": "top", "elements": top},
                   {"name": "left", "elements": left}, {"name": "right", "elements": right}],
         "links": {"gap_tolerance": 0.01},
@@ -79,7 +84,7 @@ fn column(extra: Value) -> Value {
     case
 }
 
-fn prepare(case: &Value) -> Result<Prepared> {
+pub(super) fn prepare(case: &Value) -> Result<Prepared> {
     CaseFile::from_json(&case.to_string())?.prepare()
 }
 
