@@ -153,6 +153,26 @@ def _(r, ax):
     ax.legend()
 
 
+@plot("seismic.free_field")
+def _(r, ax):
+    s = r["series"]
+    t, e, tied = s["time"], s["errors"], s["tied_edge_errors"]
+    ax.plot(t, s["column"] * 1e3, color="k", lw=3, alpha=0.3, label="tied 1-D column, centre")
+    for name, err in zip(["left", "centre", "right"], e):
+        ax.plot(t, s[name] * 1e3, lw=1, label=f"section with free-field sides, {name} ({err * 100:.1f} %)")
+    ax.plot(t, s["column_left"] * 1e3, "k:", lw=1, label=f"tied column, its edge ({tied[0] * 100:.1f} %)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("surface velocity v_x (mm/s)")
+    ax.set_title("Free-field sides: Ricker outcrop input; inset: surface pulse")
+    ax.legend(fontsize=6, loc="upper left")
+    inset = ax.inset_axes([0.62, 0.1, 0.35, 0.35])
+    inset.semilogy(s["radiation_time"], s["energy_left_free_field"] * 100, label="free-field sides")
+    inset.semilogy(s["radiation_time"], s["energy_left_tied"] * 100, label="tied sides")
+    inset.set_ylabel("energy left (%)", fontsize=6)
+    inset.tick_params(labelsize=6)
+    inset.legend(fontsize=5)
+
+
 @plot("seismic.gravity")
 def _(r, ax):
     s = r["series"]

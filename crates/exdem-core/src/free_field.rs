@@ -4,7 +4,9 @@
 //! the column at its height by dashpots on the velocity difference and by the column's stress as
 //! a traction,
 //!
-//!     F = c (v_ff − v) + σ_ff·n L l,   c = ρV_p L l normal to the side, ρV_s L l along it,
+//! ```text
+//! F = c (v_ff − v) + σ_ff·n L l,   c = ρV_p L l normal to the side, ρV_s L l along it,
+//! ```
 //!
 //! so that waves radiated from the interior leave while the free-field motion passes unchanged.
 //! The coupling is one-way: the column does not feel the model.
@@ -155,7 +157,7 @@ impl FreeFieldColumn {
                     }
                 }
                 let force = self.force[k][d] + m * gravity[d];
-                let local = -damping.local * force.abs() * old.signum();
+                let local = -damping.local * (force + drive).abs() * old.signum();
                 self.velocity[k][d] = damped_velocity(old, h, m, damping.mass_proportional, dashpot, force + local + self.viscous[k][d] + drive);
             }
         }
@@ -240,10 +242,6 @@ impl FreeFieldBoundary {
             return Err(Error::input(field, group, "the group is empty"));
         }
         let e = &model.elements;
-        let both = dof::X | dof::Z;
-        if let Some(&i) = elements.iter().find(|&&i| e.prescribed[i as usize] & both == both) {
-            return Err(Error::input(field, group, format!("element {i} has both x and z prescribed; a free-field side needs a free dof")));
-        }
         if let Some(b) = absorbing.iter().find(|b| b.normal_axis == 0 && b.elements.iter().any(|i| elements.contains(i))) {
             return Err(Error::input(field, group, format!("shares elements with the absorbing side {}; a side is either absorbing or free-field", b.group)));
         }

@@ -246,7 +246,8 @@ impl Simulation {
         Ok(())
     }
 
-    /// Σ|F + m g| over free dofs divided by Σ|m g| (or by Σ|F| without gravity): the
+    /// Σ|F + B + m g| over free dofs divided by Σ|m g| (or by Σ|F| without gravity), B the force
+    /// of absorbing edges and free-field sides (the free-field stress holds the sides up): the
     /// unbalanced-force ratio that measures how close a quasi-static stage is to equilibrium.
     pub fn unbalanced_ratio(&self) -> f64 {
         let e = &self.model.elements;
@@ -257,7 +258,8 @@ impl Simulation {
                     continue;
                 }
                 let (f, w) = (self.forces.translation[i][d], e.mass[i] * self.gravity[d]);
-                unbalanced += (f + w).abs();
+                let boundary = self.absorb_drive[i][d] - self.absorb_c[i][d] * e.velocity[i][d];
+                unbalanced += (f + boundary + w).abs();
                 weight += w.abs();
                 internal += f.abs();
             }
@@ -422,7 +424,8 @@ impl Simulation {
                             continue;
                         }
                         let (dashpot, drive) = if d < 2 { (absorb_c[i][d], absorb_drive[i][d]) } else { (0.0, 0.0) };
-                        let local = -kappa * force.abs() * old.signum();
+                        // Of the whole out-of-balance force: a free-field side is held by its drive.
+                        let local = -kappa * (force + drive).abs() * old.signum();
                         let new = damped_velocity(old, h, m, alpha, dashpot, force + local + visc + drive);
                         let mean = 0.5 * (old + new);
                         sums[0] += (alpha * m * mean - local - visc) * mean * h;
