@@ -145,21 +145,25 @@ mod tests {
     }
 
     /// Largest horizontal displacement of a side element over the largest settlement after a
-    /// gravity stage to equilibrium on a fixed base (12 rows × 24), with `sides` added to the case.
-    fn side_bulge(sides: Value) -> f64 {
+    /// gravity stage to equilibrium on a fixed base (12 rows × 24), with `sides` added to the case;
+    /// and the change of the energy balance over the stage with the boundary work done.
+    fn side_bulge(sides: Value) -> (f64, f64, f64) {
         let mut case = strip(12, 24, with_keys(json!({"model": {"plane": "strain", "gravity": [0.0, -9.81]}, "bc": [{"group": "base", "kind": "fixed"}], "tie": []}), sides));
         case["stage"] = json!([{"name": "gravity", "duration": 8.0, "local_damping": 0.8}]);
         let mut p = prepare(&case).unwrap();
         p.sim.damping = p.stages[0].damping;
+        let origin = p.sim.energy().balance();
         let mut steps = 0;
         while steps < 100 || (p.sim.unbalanced_ratio() > 1e-6 && steps < p.stages[0].steps) {
             p.sim.step().unwrap();
             steps += 1;
         }
+        let en = p.sim.energy();
         let e = &p.sim.model.elements;
         let uz = (0..e.len()).map(|i| e.displacement(i)[1].abs()).fold(0.0, f64::max);
         let side = ["left", "right"].iter().flat_map(|g| p.sim.model.groups.get(g).unwrap().to_vec()).collect::<Vec<_>>();
-        side.iter().map(|&i| e.displacement(i as usize)[0].abs()).fold(0.0, f64::max) / uz
+        let bulge = side.iter().map(|&i| e.displacement(i as usize)[0].abs()).fold(0.0, f64::max) / uz;
+        (bulge, en.balance() - origin, en.boundary_work)
     }
 
     fn with_keys(mut a: Value, b: Value) -> Value {
@@ -174,9 +178,12 @@ mod tests {
         // The columns settle with the model and their σ_xx = K0 σ_zz holds the sides in as tied
         // sides do (measured 5.0 % against 3.8 %: the one-sided stars of the side elements);
         // free sides bulge out (37 %).
-        let free = side_bulge(json!({}));
-        let tied = side_bulge(json!({"tie": [{"a": "left", "b": "right"}]}));
-        let confined = side_bulge(json!({"free_field": [{"group": "left", "normal": "-x"}, {"group": "right", "normal": "+x"}]}));
+        let (free, _, _) = side_bulge(json!({}));
+        let (tied, tied_drift, _) = side_bulge(json!({"tie": [{"a": "left", "b": "right"}]}));
+        let (confined, drift, work) = side_bulge(json!({"free_field": [{"group": "left", "normal": "-x"}, {"group": "right", "normal": "+x"}]}));
         assert!(confined < 1.5 * tied && free > 0.3, "side |u_x| / max |u_z|: free-field {confined:.3e}, tied {tied:.3e}, free sides {free:.3e}");
+        // The columns' work on the sides is in the books: the balance moves as much as with tied
+        // sides (the kick-wise work of gravity: −140 J against −142 J; the columns did 8.7 kJ).
+        assert!(work > 0.0 && (drift - tied_drift).abs() < 1e-3 * work, "balance change {drift:.4e} J (tied sides {tied_drift:.4e} J), boundary work {work:.4e} J");
     }
 }
