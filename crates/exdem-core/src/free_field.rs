@@ -299,8 +299,9 @@ impl FreeFieldBoundary {
     }
 
     /// The force on element `k` (index into `elements`) over half `half` of the last step that does
-    /// not depend on the element's own velocity: c v_ff + σ_ff·n A (the stress at the half's end
-    /// of the step, as the kick takes the internal forces).
+    /// not depend on the element's own velocity: c v_ff + σ_ff·n A, with the column's mean
+    /// velocity over that half and its stress at the step's start (first half) or end (second),
+    /// as the kick takes the internal forces.
     pub fn drive(&self, k: usize, half: usize) -> Vec2 {
         let (v, s) = (self.column.half_velocity(half, self.node[k]), self.column.stress(half, self.node[k]));
         let c = self.dashpot[k];
