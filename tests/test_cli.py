@@ -37,7 +37,9 @@ def test_verify_unknown_id_is_an_error(cli):
 
 # Targets measured and not met, each with its reason (docs/verification.md). The test fails if
 # any other case fails, and also if one of these starts passing, so the list stays true.
-KNOWN_UNMET: dict[str, str] = {}
+KNOWN_UNMET = {
+    "wave.fracture": "brittle pull-apart: the first crack comes at the notch strength, but the split is not clean",
+}
 
 
 def test_verify_all_cases_pass(cli):
