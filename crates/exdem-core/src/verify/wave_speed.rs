@@ -7,6 +7,8 @@ use super::{relative, result, Case, CaseResult};
 use crate::boundary::{BoundaryCondition, Prescription};
 use crate::error::Result;
 use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, Gradient, DEFAULT_HOURGLASS};
+use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants};
+use crate::material::Plane;
 use crate::laws::{Dofs, Interaction};
 use crate::model::{dof, Model};
 use crate::simulation::Simulation;
@@ -156,9 +158,20 @@ fn standing_wave(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool) -
     standing_wave_sized(packing, nu, c, modes, plane, 0.01, 12.0)
 }
 
+/// The elastic-wave law with the default variants and α.
+fn wave_law(model: &Model) -> Box<dyn Interaction> {
+    Box::new(ElasticWave::new(model, ElasticWaveParams { hourglass: DEFAULT_HOURGLASS, ..Default::default() }))
+}
+
 /// The same on a 1.6 m strip of elements of radius r, `rows` r high.
 fn standing_wave_sized(packing: Packing, nu: f64, c: usize, modes: f64, plane: bool, r: f64, rows: f64) -> Result<(f64, f64, f64)> {
-    let (w, h, alpha) = (1.6, rows * r, DEFAULT_HOURGLASS);
+    standing_wave_with(&wave_law, packing, nu, c, modes, plane, r, rows)
+}
+
+/// The same with the interaction law made by `law`.
+#[allow(clippy::too_many_arguments)]
+fn standing_wave_with(law: &dyn Fn(&Model) -> Box<dyn Interaction>, packing: Packing, nu: f64, c: usize, modes: f64, plane: bool, r: f64, rows: f64) -> Result<(f64, f64, f64)> {
+    let (w, h) = (1.6, rows * r);
     let model = block(material(nu), packing, w, h, r, 21)?;
     let e = &model.elements;
     let bottom = (0..e.len()).map(|i| e.reference[i][1] - e.radius[i]).fold(f64::INFINITY, f64::min);
@@ -171,7 +184,9 @@ fn standing_wave_sized(packing: Packing, nu: f64, c: usize, modes: f64, plane: b
         .collect();
     let mode = |x: f64| (modes * PI * x / w).cos();
     let bc = hold("rollers", rollers, if c == 0 { dof::Z } else { dof::X });
-    let mut sim = simulation(model, ElasticWaveParams { hourglass: alpha, ..Default::default() }, vec![bc], 0.5)?;
+    let laws = vec![law(&model)];
+    let mut sim = Simulation::new(model, laws, vec![bc], [0.0, 0.0], 1.0)?;
+    sim.dt = 0.5 * sim.critical_step().dt_critical;
     for i in 0..sim.model.elements.len() {
         let x = sim.model.elements.reference[i][0];
         sim.model.elements.position[i][c] += 1e-6 * mode(x);
@@ -223,17 +238,39 @@ fn speeds() -> Result<CaseResult> {
         epw.push(n);
         ratio.push(v / c0);
     }
+    // The pore-spring law on a hexagonal strip 48 radii high (its surface rows, with half their
+    // links, soften a 12-radii strip by 8 % in P and 15 % in S at ν = 1/4): calibrated to E and ν
+    // where ν is reachable (ν ≤ 1/4 in plane strain), else to the material's μ at ν = 1/4.
+    let (mut pore_label, mut pore_ratio) = (vec![], vec![]);
+    let mut pore_rows = Vec::new();
+    for (k, nu) in [0.0, 0.25, 0.33, 0.45].into_iter().enumerate() {
+        let mat = material(nu);
+        let reach = crate::laws::pore_springs::reachable_poisson(Plane::Strain).1;
+        let target = if nu <= reach {
+            ElasticConstants { youngs_modulus: mat.youngs_modulus, poisson_ratio: nu }
+        } else {
+            ElasticConstants { youngs_modulus: 2.0 * mat.shear_modulus() * (1.0 + reach), poisson_ratio: reach }
+        };
+        let (c1, c2) = calibrate(&mat, target, Plane::Strain).map_err(|m| crate::error::Error::input("wave.speeds", nu, m))?;
+        let pore = move |m: &Model| -> Box<dyn Interaction> { Box::new(super::pore::pore(m, c1, c2, Breakage::None)) };
+        for c in 0..2 {
+            let (v, c0, _) = standing_wave_with(&pore, Packing::Hexagonal, nu, c, 1.0, true, 0.01, 48.0)?;
+            pore_label.push((k * 2 + c) as f64);
+            pore_ratio.push(v / c0);
+            pore_rows.push(format!("ν={nu} {}: {:.4}", if c == 0 { "P" } else { "S" }, v / c0));
+        }
+    }
     // The same strip with only the top and bottom elements on rollers: the boundary layer.
     let rollers: Vec<f64> = (0..2).map(|c| standing_wave(Packing::Hexagonal, 0.25, c, 1.0, false).map(|(v, c0, _)| v / c0)).collect::<Result<_>>()?;
     Ok(result(
         "wave.speeds",
-        &format!("largest relative error of P and S speeds (free–free standing wave over a 1.6 m strip 12 radii (hexagonal) or 48 radii (random) high, 160 elements per wavelength, plane-wave kinematics: the other displacement component held, conservative form, cell gradient, α = 0.1; speed / theory: {})", rows.join(", ")),
+        &format!("largest relative error of P and S speeds (free–free standing wave over a 1.6 m strip 12 radii (hexagonal) or 48 radii (random) high, 160 elements per wavelength, plane-wave kinematics: the other displacement component held, conservative form, cell gradient, α = 0.1; speed / theory: {}; pore-spring law on a hexagonal strip 48 radii high, for comparison (calibrated to E and ν where ν ≤ 1/4, else to μ at ν = 1/4): {})", rows.join(", "), pore_rows.join(", ")),
         "plane-strain theory √((λ+2μ)/ρ), √(μ/ρ)",
         worst.0,
         worst.1,
         worst.2,
         0.01,
-        vec![("variant".into(), label), ("speed_ratio".into(), measured), ("error".into(), error), ("epw".into(), epw), ("epw_ratio".into(), ratio), ("rollers_hex_nu025".into(), rollers)],
+        vec![("variant".into(), label), ("speed_ratio".into(), measured), ("error".into(), error), ("epw".into(), epw), ("epw_ratio".into(), ratio), ("rollers_hex_nu025".into(), rollers), ("pore_variant".into(), pore_label), ("pore_speed_ratio".into(), pore_ratio)],
     ))
 }
 
