@@ -302,6 +302,20 @@ def _(r, ax):
     ax.legend(fontsize=7, loc="upper left")
 
 
+@plot("wave.softening")
+def _(r, ax):
+    s = r["series"]
+    for d in s["size"]:
+        key = f"{d}"
+        # The right edge moves at 5 mm/s.
+        ax.plot(5.0 * np.asarray(s[f"time_d{key}"]), np.asarray(s[f"stress_d{key}"]) / 1e3, label=f"d = {d} m")
+    ax.set_xlabel("pull (mm)")
+    ax.set_ylabel("mean σ_xx (kPa)")
+    ratios = ", ".join(f"{x:.3f}" for x in s["ratio"])
+    ax.set_title(f"Double-edge-notched block, cohesive cracks: dissipated / (G_f × ligament) = {ratios}", fontsize=8)
+    ax.legend(fontsize=8)
+
+
 @plot("wave.convergence")
 def _(r, ax):
     s = r["series"]

@@ -11,7 +11,8 @@ use crate::free_field::FreeFieldBoundary;
 use crate::geom::Wall;
 use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, FailureCriterion, ForceForm, Gradient, PaperModulus};
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
-use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants, PoreSpringParams, PoreSprings};
+use crate::laws::pore_springs::{calibrate, ElasticConstants, PoreSpringParams, PoreSprings};
+use crate::laws::Breakage;
 use crate::laws::reinforcement::{BarSteel, Reinforcement};
 use crate::laws::Interaction;
 use crate::material::{Material, Plane};
@@ -241,10 +242,12 @@ pub struct ElasticWaveSpec {
     pub hourglass: f64,
     #[serde(default = "yes")]
     pub corotational: bool,
-    /// Break links by the stress across them (tension, Mohr–Coulomb) with the materials' strengths.
-    #[serde(default)]
-    pub failure: bool,
-    /// "stress" (default) or "strain".
+    /// "none" (default), "brittle" or "softening" (tension, with `fracture_energy`).
+    #[serde(default = "no_breakage")]
+    pub breakage: BreakageSpec,
+    /// G_f (J/m²), with breakage = "softening".
+    pub fracture_energy: Option<f64>,
+    /// What links fail on: "stress" (default) or "strain".
     #[serde(default)]
     pub criterion: CriterionSpec,
     /// Regions whose elements form the continuum (default: all); links to other elements are
@@ -322,6 +325,44 @@ pub struct PoreSpringsSpec {
 
 fn brittle() -> BreakageSpec {
     BreakageSpec::Brittle
+}
+fn no_breakage() -> BreakageSpec {
+    BreakageSpec::None
+}
+
+/// The materials of the elements linked within `regions` (None: everywhere).
+fn linked_materials(model: &Model, regions: &Option<Vec<u32>>) -> std::collections::BTreeSet<u32> {
+    let e = &model.elements;
+    let inside = |i: u32| regions.as_ref().is_none_or(|r| r.contains(&e.region[i as usize]));
+    model.links.pairs.iter().filter(|p| p.iter().all(|&i| inside(i))).flat_map(|p| p.map(|i| e.material[i as usize])).collect()
+}
+
+/// Materials whose links can break need strengths.
+fn need_strengths(model: &Model, materials: &std::collections::BTreeSet<u32>, at: &str, law: &str) -> Result<()> {
+    for &k in materials {
+        let m = &model.materials[k as usize];
+        for (key, value) in [("tensile_strength", m.tensile_strength), ("cohesion", m.cohesion)] {
+            if !(value > 0.0) {
+                return Err(Error::input(
+                    format!("material[{}].{key}", m.name),
+                    value,
+                    format!("elements linked by breakable {law} need a {key} > 0; give one or set {at}.breakage = \"none\""),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The breakage of a law from its `breakage` and `fracture_energy` keys under `at`.
+fn breakage(at: &str, spec: BreakageSpec, fracture_energy: Option<f64>) -> Result<Breakage> {
+    Ok(match (spec, fracture_energy) {
+        (BreakageSpec::None, None) => Breakage::None,
+        (BreakageSpec::Brittle, None) => Breakage::Brittle,
+        (BreakageSpec::Softening, Some(g)) => Breakage::Softening { fracture_energy: positive(format!("{at}.fracture_energy"), g)? },
+        (BreakageSpec::Softening, None) => return Err(Error::input(format!("{at}.fracture_energy"), "(missing)", "breakage = \"softening\" needs the fracture energy G_f (J/m²)")),
+        (_, Some(g)) => return Err(Error::input(format!("{at}.fracture_energy"), g, "only used with breakage = \"softening\"")),
+    })
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -928,10 +969,7 @@ fn keep_carried_links(model: &mut Model, scopes: &[Option<Option<Vec<u32>>>]) {
 /// only the materials of elements joined by links in `regions` need to be reachable and strong.
 fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model, regions: Option<Vec<u32>>) -> Result<PoreSpringParams> {
     let at = "laws.pore_springs";
-    let e = &model.elements;
-    let inside = |i: u32| regions.as_ref().is_none_or(|r| r.contains(&e.region[i as usize]));
-    let linked: std::collections::BTreeSet<u32> =
-        model.links.pairs.iter().filter(|p| p.iter().all(|&i| inside(i))).flat_map(|p| p.map(|i| e.material[i as usize])).collect();
+    let linked = linked_materials(model, &regions);
     let (c1, c2) = match (ps.c1, ps.c2) {
         (Some(c1), Some(c2)) => {
             positive(format!("{at}.c1"), c1)?;
@@ -960,26 +998,9 @@ fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model, regions: Option<Vec<u
         (Some(_), None) => return Err(Error::input(format!("{at}.c2"), "(missing)", "give c1 and c2 together, or neither to calibrate them from E and nu")),
         (None, Some(_)) => return Err(Error::input(format!("{at}.c1"), "(missing)", "give c1 and c2 together, or neither to calibrate them from E and nu")),
     };
-    let breakage = match (ps.breakage, ps.fracture_energy) {
-        (BreakageSpec::None, None) => Breakage::None,
-        (BreakageSpec::Brittle, None) => Breakage::Brittle,
-        (BreakageSpec::Softening, Some(g)) => Breakage::Softening { fracture_energy: positive(format!("{at}.fracture_energy"), g)? },
-        (BreakageSpec::Softening, None) => return Err(Error::input(format!("{at}.fracture_energy"), "(missing)", "breakage = \"softening\" needs the fracture energy G_f (J/m²)")),
-        (_, Some(g)) => return Err(Error::input(format!("{at}.fracture_energy"), g, "only used with breakage = \"softening\"")),
-    };
+    let breakage = breakage(at, ps.breakage, ps.fracture_energy)?;
     if breakage != Breakage::None {
-        for &k in &linked {
-            let m = &model.materials[k as usize];
-            for (key, value) in [("tensile_strength", m.tensile_strength), ("cohesion", m.cohesion)] {
-                if !(value > 0.0) {
-                    return Err(Error::input(
-                        format!("material[{}].{key}", m.name),
-                        value,
-                        format!("elements linked by breakable pore springs need a {key} > 0; give one or set {at}.breakage = \"none\""),
-                    ));
-                }
-            }
-        }
+        need_strengths(model, &linked, at, "pore springs")?;
     }
     Ok(PoreSpringParams { c1, c2, breakage, regions })
 }
@@ -1137,6 +1158,10 @@ impl CaseFile {
                 CriterionSpec::Stress => FailureCriterion::Stress,
                 CriterionSpec::Strain => FailureCriterion::Strain,
             };
+            let breakage = breakage("laws.elastic_wave", ew.breakage, ew.fracture_energy)?;
+            if breakage != Breakage::None {
+                need_strengths(&model, &linked_materials(&model, &regions), "laws.elastic_wave", "elastic-wave links")?;
+            }
             let params = ElasticWaveParams {
                 gradient: ew.gradient,
                 force: ew.force,
@@ -1144,7 +1169,7 @@ impl CaseFile {
                 hourglass: ew.hourglass,
                 corotational: ew.corotational,
                 normalise: true,
-                failure: ew.failure,
+                breakage,
                 criterion,
                 regions,
             };
@@ -1428,6 +1453,15 @@ duration = 0.01
         assert!(msg.starts_with("laws.elastic_wave.hourglass"), "{msg}");
         let msg = error_of(&text.replace("[links]\ngap_tolerance = 0.01\n", ""));
         assert!(msg.starts_with("laws.elastic_wave"), "{msg}");
+        // Breakage: softening needs G_f, G_f needs softening, breakable links need strengths.
+        let msg = error_of(&text.replace("hourglass = 0.2", "breakage = \"softening\""));
+        assert!(msg.starts_with("laws.elastic_wave.fracture_energy") && msg.contains("needs the fracture energy"), "{msg}");
+        let msg = error_of(&text.replace("hourglass = 0.2", "breakage = \"brittle\"\nfracture_energy = 50"));
+        assert!(msg.starts_with("laws.elastic_wave.fracture_energy") && msg.contains("only used"), "{msg}");
+        let msg = error_of(&text.replace("hourglass = 0.2", "breakage = \"softening\"\nfracture_energy = 50"));
+        assert!(msg.starts_with("material[sand].tensile_strength"), "{msg}");
+        let strong = text.replace("friction_angle = 30\n", "friction_angle = 30\ntensile_strength = 1e4\ncohesion = 2e4\n");
+        CaseFile::from_toml(&strong.replace("hourglass = 0.2", "breakage = \"softening\"\nfracture_energy = 50")).unwrap().prepare().unwrap();
     }
 
     #[test]

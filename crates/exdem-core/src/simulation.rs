@@ -48,6 +48,8 @@ pub struct Energy {
     pub contact_dissipated: f64,
     /// Mass-proportional and local damping of the integrator.
     pub damping_dissipated: f64,
+    /// The part of `contact_dissipated` the laws book as spent opening softening cracks.
+    pub fracture_dissipated: f64,
     /// Work done on the model by prescribed motion, moving walls and absorbing-boundary input.
     pub boundary_work: f64,
     /// Energy that left through absorbing boundaries.
@@ -520,6 +522,7 @@ impl Simulation {
             let l = law.energy();
             out.elastic += l.elastic;
             wall_work += l.wall_work;
+            out.fracture_dissipated += l.fracture;
         }
         out.boundary_work += wall_work;
         // Energy put into the laws (by the elements and by moving walls) and not stored in them.

@@ -371,7 +371,7 @@ impl Interaction for ElementSprings {
     }
 
     fn energy(&self) -> LawEnergy {
-        LawEnergy { elastic: self.elastic, wall_work: self.wall_work }
+        LawEnergy { elastic: self.elastic, wall_work: self.wall_work, ..Default::default() }
     }
 
     fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {

@@ -41,6 +41,9 @@ pub struct LawEnergy {
     pub elastic: f64,
     /// Work done on the elements by moving walls, since the start.
     pub wall_work: f64,
+    /// Spent opening softening cracks since the start (part of the work not stored; the
+    /// elastic-wave law books it, the pore-spring law leaves its softening in the remainder).
+    pub fracture: f64,
 }
 
 /// Line cells for output: contacts and links between elements.
@@ -80,6 +83,17 @@ pub trait Interaction: Send {
     fn links_changed(&mut self, _model: &Model) {}
     /// Per-element fields this law computes (e.g. strain, stress), for output.
     fn element_fields(&self, _out: &mut Vec<(String, Vec<f64>)>) {}
+}
+
+/// How links break.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Breakage {
+    /// Links never break.
+    None,
+    /// A link breaks the moment a criterion is exceeded.
+    Brittle,
+    /// Linear tension softening dissipating `fracture_energy` G_f (J/m²) per unit crack face.
+    Softening { fracture_energy: f64 },
 }
 
 /// A link that failed, and how.

@@ -25,17 +25,7 @@ use super::{Dofs, Interaction, LawEnergy, LineSet, LinkFailure};
 use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::material::{Material, Plane};
 use crate::model::{FailureMode, LinkState, Links, Model};
-
-/// How links break.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Breakage {
-    /// Links never break.
-    None,
-    /// A link breaks the moment a criterion is exceeded.
-    Brittle,
-    /// Linear tension softening dissipating `fracture_energy` G_f (J/m²) per unit crack face.
-    Softening { fracture_energy: f64 },
-}
+use super::Breakage;
 
 /// Settings of the pore-spring law: c1 and c2 per material.
 #[derive(Clone, Debug, PartialEq)]
@@ -355,7 +345,7 @@ impl Interaction for PoreSprings {
     }
 
     fn energy(&self) -> LawEnergy {
-        LawEnergy { elastic: self.elastic, wall_work: 0.0 }
+        LawEnergy { elastic: self.elastic, ..Default::default() }
     }
 
     fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {

@@ -150,7 +150,7 @@ impl Interaction for Reinforcement {
     }
 
     fn energy(&self) -> LawEnergy {
-        LawEnergy { elastic: self.elastic, wall_work: 0.0 }
+        LawEnergy { elastic: self.elastic, ..Default::default() }
     }
 
     fn add_stiffness_product(&self, _model: &Model, v: &Dofs, y: &mut Dofs) {

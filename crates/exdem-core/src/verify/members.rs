@@ -4,7 +4,8 @@
 use super::pore::{disc_model, material, pore};
 use super::{relative, result, Case, CaseResult};
 use crate::error::Result;
-use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants};
+use crate::laws::pore_springs::{calibrate, ElasticConstants};
+use crate::laws::Breakage;
 use crate::laws::{Dofs, Interaction};
 use crate::material::{Material, Plane};
 use crate::members::{BuiltMember, Layout, Member};

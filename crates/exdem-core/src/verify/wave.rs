@@ -7,7 +7,7 @@ use super::{result, Case, CaseResult};
 use crate::error::{Error, Result};
 use crate::geom::{norm, sub, Vec2};
 use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, FailureCriterion, ForceForm, Gradient, PaperModulus};
-use crate::laws::{Dofs, Interaction};
+use crate::laws::{Breakage, Dofs, Interaction};
 use crate::material::Material;
 use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
 use crate::model::{dof, Links, Model};
@@ -23,6 +23,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.rigid_rotation", run: rigid_rotation },
         Case { id: "wave.free_surface", run: free_surface },
         Case { id: "wave.fracture", run: fracture },
+        Case { id: "wave.softening", run: softening },
     ]
 }
 
@@ -53,6 +54,7 @@ pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Packing {
     Hexagonal,
+    Square,
     /// Random polydisperse, radii uniform in [0.6 r, 1.4 r].
     Random,
 }
@@ -63,6 +65,7 @@ pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed:
     let domain = Polygon::rectangle(0.0, 0.0, w, h);
     let discs = match packing {
         Packing::Hexagonal => packing::lattice(&domain, Lattice::Hexagonal, r),
+        Packing::Square => packing::lattice(&domain, Lattice::Square, r),
         Packing::Random => {
             let spec = RandomSpec { rmin: 0.6 * r, rmax: 1.4 * r, distribution: RadiusDistribution::Uniform, porosity: 0.3, seed, overlap_tolerance: 1e-3 };
             packing::random(&domain, &spec)
@@ -76,7 +79,7 @@ pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed:
         model.elements.push([d.x, d.z], d.r, a, 0, 0, rho, 1.0);
     }
     model.links = match packing {
-        Packing::Hexagonal => Links::build(&model.elements, 0.01),
+        Packing::Hexagonal | Packing::Square => Links::build(&model.elements, 0.01),
         Packing::Random => Links::power(&model.elements),
     };
     Ok(model)
@@ -408,7 +411,7 @@ fn rigid_rotation() -> Result<CaseResult> {
     let (mut angles, mut ratio) = (vec![], vec![]);
     let mut worst: f64 = 0.0;
     let mut rotated = model.clone();
-    let mut l = ElasticWave::new(&rotated, ElasticWaveParams { failure: true, ..Default::default() });
+    let mut l = ElasticWave::new(&rotated, ElasticWaveParams { breakage: Breakage::Brittle, ..Default::default() });
     let mut small = law(&rotated, Gradient::Cell, ForceForm::Conservative, 0.1, false);
     let mut small_ratio = vec![];
     let mut broken = Vec::new();
@@ -494,28 +497,60 @@ struct Pull {
     at_notch: usize,
     tension: usize,
     residual: f64,
+    /// Energy dissipated by the interactions (the books' residual) and G_f Σ L l over the faces
+    /// of the links broken in tension.
+    dissipated: f64,
+    fracture_work: f64,
+    fracture: f64,
+    /// Σ L l of the intact links across the middle at the start.
+    ligament: f64,
     series: Vec<(String, Vec<f64>)>,
 }
 
-/// A hexagonal block pulled apart, with one weaker column of elements across the middle (90 %
-/// of the tensile strength), brittle link failure on `criterion`.
-fn pull_apart(criterion: FailureCriterion) -> Result<Pull> {
-    let (w, h, r, strength) = (0.6, 0.3, 0.01, 1e5);
+/// Where the block of `pull_apart` is weakened.
+#[derive(Clone, Copy, Debug)]
+enum Notch {
+    /// The elements within r of the middle column have 90 % of the tensile strength.
+    WeakColumn,
+    /// The links across the middle are cut from both edges to this fraction of the height (a
+    /// double-edge notch: the ligament stays on the axis, so the pull bends nothing).
+    Cut(f64),
+}
+
+/// A block of element radius `r` pulled apart across a notch in the middle, links failing on
+/// `criterion` with `breakage`.
+fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, breakage: Breakage, r: f64) -> Result<Pull> {
+    // The cut block is 2^k element diameters wide and high for the sizes used, so that its
+    // middle falls between two columns.
+    let ((w, h), strength) = (if let Notch::Cut(_) = notch_kind { (0.64, 0.32) } else { (0.6, 0.3) }, 1e5);
     let mut rock = material(0.25);
     rock.tensile_strength = strength;
     rock.cohesion = 1e3 * strength;
     let mut notch = rock.clone();
     notch.name = "notch".into();
     notch.tensile_strength = 0.9 * strength;
-    let mut model = block(rock, Packing::Hexagonal, w, h, r, 0)?;
+    let mut model = block(rock, packing, w, h, r, 0)?;
     model.materials.push(notch);
     let e = &mut model.elements;
     let n = e.len();
     let (xmin, xmax) = e.reference.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, p| (m.0.min(p[0]), m.1.max(p[0])));
     let middle = 0.5 * (xmin + xmax);
-    for i in 0..n {
-        if (e.reference[i][0] - middle).abs() < 1.01 * r {
-            e.material[i] = 1;
+    match notch_kind {
+        Notch::WeakColumn => {
+            for i in 0..n {
+                if (e.reference[i][0] - middle).abs() < 1.01 * r {
+                    e.material[i] = 1;
+                }
+            }
+        }
+        Notch::Cut(depth) => {
+            for k in 0..model.links.len() {
+                let [a, b] = model.links.pairs[k].map(|i| e.reference[i as usize]);
+                let z = 0.5 * (a[1] + b[1]);
+                if (a[0] - middle) * (b[0] - middle) < 0.0 && (z < depth * h || z > (1.0 - depth) * h) {
+                    model.links.break_link(k, crate::model::FailureMode::Tension, 0.0);
+                }
+            }
         }
     }
     let side = |right: bool| -> Vec<u32> { (0..n as u32).filter(|&i| if right { e.reference[i as usize][0] > xmax - 1.5 * r } else { e.reference[i as usize][0] < xmin + 1.5 * r }).collect() };
@@ -527,7 +562,16 @@ fn pull_apart(criterion: FailureCriterion) -> Result<Pull> {
         BoundaryCondition { group: "corner".into(), elements: vec![corner], dofs: dof::Z, prescription: Prescription::Fixed },
         BoundaryCondition { group: "right".into(), elements: right, dofs: dof::X, prescription: Prescription::Velocity(TimeFunction::Constant(speed)) },
     ];
-    let params = ElasticWaveParams { failure: true, criterion, ..Default::default() };
+    let params = ElasticWaveParams { breakage, criterion, ..Default::default() };
+    let faces = crate::power::faces(&model, &vec![true; n]);
+    let e = &model.elements;
+    let ligament = (0..model.links.len())
+        .filter(|&k| {
+            let [a, b] = model.links.pairs[k].map(|i| e.reference[i as usize][0]);
+            model.links.state[k] == crate::model::LinkState::Intact && (a - middle) * (b - middle) < 0.0
+        })
+        .map(|k| faces[k].length * model.depth)
+        .sum();
     let laws: Vec<Box<dyn Interaction>> = vec![Box::new(ElasticWave::new(&model, params))];
     let mut sim = Simulation::new(model, laws, conditions, [0.0, 0.0], 1.0)?;
     sim.dt = 0.5 * sim.critical_step().dt_critical;
@@ -544,9 +588,14 @@ fn pull_apart(criterion: FailureCriterion) -> Result<Pull> {
         let s = &fields.iter().find(|(name, _)| name == "stress_xx").expect("the law writes stress_xx").1;
         probe.iter().map(|&i| s[i]).sum::<f64>() / probe.len() as f64
     };
-    // Pull to twice the notch's failure strain in plane strain uniaxial stress.
+    // Pull to twice the notch's failure strain in plane strain uniaxial stress, plus the
+    // opening at which a softening crack has separated.
     let strain = 0.9 * strength / sim.model.materials[0].youngs_modulus;
-    let steps = (2.0 * strain * (xmax - xmin) / speed / sim.dt) as usize;
+    let separation = match breakage {
+        Breakage::Softening { fracture_energy } => 2.0 * fracture_energy / (0.9 * strength),
+        _ => 0.0,
+    };
+    let steps = ((2.0 * strain * (xmax - xmin) + 1.2 * separation) / speed / sim.dt) as usize;
     let (mut time, mut stress, mut count) = (vec![], vec![], vec![]);
     let mut peak = 0.0f64;
     for k in 0..steps {
@@ -569,12 +618,16 @@ fn pull_apart(criterion: FailureCriterion) -> Result<Pull> {
         })
         .count();
     let tension = failed.iter().filter(|&&k| links.failure_mode[k] == crate::model::FailureMode::Tension as u8).count();
-    Ok(Pull { peak, broken: failed.len(), at_notch, tension, residual: mean_stress(&sim).abs() / peak, series: vec![("time".into(), time), ("stress".into(), stress), ("broken".into(), count)] })
+    let fracture_energy = if let Breakage::Softening { fracture_energy } = breakage { fracture_energy } else { 0.0 };
+    let fracture_work = failed.iter().filter(|&&k| links.failure_mode[k] == crate::model::FailureMode::Tension as u8).map(|&k| fracture_energy * faces[k].length * sim.model.depth).sum();
+    let energy = sim.energy();
+    let (dissipated, fracture) = (energy.contact_dissipated, energy.fracture_dissipated);
+    Ok(Pull { peak, broken: failed.len(), at_notch, tension, residual: mean_stress(&sim).abs() / peak, dissipated, fracture_work, fracture, ligament, series: vec![("time".into(), time), ("stress".into(), stress), ("broken".into(), count)] })
 }
 
 fn fracture() -> Result<CaseResult> {
-    let stress = pull_apart(FailureCriterion::Stress)?;
-    let strain = pull_apart(FailureCriterion::Strain)?;
+    let stress = pull_apart(Packing::Hexagonal, Notch::WeakColumn, FailureCriterion::Stress, Breakage::Brittle, 0.01)?;
+    let strain = pull_apart(Packing::Hexagonal, Notch::WeakColumn, FailureCriterion::Strain, Breakage::Brittle, 0.01)?;
     // Stress criterion: the links along the load fail when σ_xx reaches the notch's 0.9 f_t.
     let reference = 0.9e5;
     // Pass: the right peak, and a clean split at the notch (every broken link there, in tension,
@@ -606,8 +659,50 @@ fn fracture() -> Result<CaseResult> {
     ))
 }
 
+/// Tension softening: a double-edge-notched square-lattice block pulled apart across its
+/// ligament; the energy the books find dissipated against G_f times the ligament, at two element
+/// sizes (the crack must cost the same whatever the element size).
+fn softening() -> Result<CaseResult> {
+    let (fracture_energy, depth) = (60.0, 0.25);
+    let (mut size, mut ratio, mut booked, mut broken, mut at_notch, mut peak) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut series = vec![];
+    for r in [0.02, 0.01] {
+        let p = pull_apart(Packing::Square, Notch::Cut(depth), FailureCriterion::Stress, Breakage::Softening { fracture_energy }, r)?;
+        let ligament = p.ligament;
+        size.push(2.0 * r);
+        ratio.push(p.dissipated / (fracture_energy * ligament));
+        booked.push(p.fracture / (fracture_energy * ligament));
+        broken.push(p.broken as f64);
+        at_notch.push(p.at_notch as f64);
+        peak.push(p.peak);
+        series.extend(p.series.into_iter().map(|(name, v)| (format!("{name}_d{}", 2.0 * r), v)));
+    }
+    let error = ratio.iter().map(|x| (x - 1.0).abs()).fold(0.0, f64::max);
+    series.extend([("size".into(), size.clone()), ("ratio".into(), ratio.clone()), ("booked".into(), booked.clone())]);
+    Ok(result(
+        "wave.softening",
+        &format!(
+            "energy dissipated (the energy books' remainder) in pulling a double-edge-notched square-lattice block apart (ligament 0.5 H, G_f = {fracture_energy} J/m², f_t = 1e5 Pa, E = 1e8 Pa, cohesive cracks) over G_f × ligament × l, at element sizes d = {size:?} m: {}; booked by the cracks {}; links broken (pre-cut included) {broken:?}, within 2 r of the notch line {at_notch:?}; peak mean σ_xx {} Pa",
+            ratio.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
+            booked.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
+            peak.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(", "),
+        ),
+        "a crack that separates fully dissipates G_f per unit area of its faces",
+        1.0,
+        ratio[ratio.len() - 1],
+        error,
+        0.05,
+        series,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn wave_softening() {
+        check("wave.softening");
+    }
+
     fn check(id: &str) {
         let case = super::super::registry().into_iter().find(|c| c.id == id).unwrap();
         let r = (case.run)().unwrap();
@@ -618,7 +713,7 @@ mod tests {
     #[test]
     fn fracture_starts_at_the_notch_strength() {
         // The registered case also demands a clean split, which is not met (docs/verification.md).
-        let p = super::pull_apart(crate::laws::elastic_wave::FailureCriterion::Stress).unwrap();
+        let p = super::pull_apart(super::Packing::Hexagonal, super::Notch::WeakColumn, crate::laws::elastic_wave::FailureCriterion::Stress, crate::laws::Breakage::Brittle, 0.01).unwrap();
         assert!((p.peak / 0.9e5 - 1.0).abs() < 0.02, "peak {} of 0.9 f_t", p.peak / 0.9e5);
         assert!(p.at_notch > 0 && p.tension == p.broken);
     }

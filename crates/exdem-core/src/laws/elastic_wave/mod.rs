@@ -18,13 +18,15 @@
 //! Hourglass control: W_hg = ½ Σ_i Σ_j k_ij |e_ij|², e_ij = (x_j − x_i) − F_i d_ij, the non-affine
 //! part of the link's relative displacement; it vanishes for every homogeneous deformation.
 
+mod cohesive;
 mod star;
 
 use rayon::prelude::*;
 
-use super::{Dofs, Interaction, LawEnergy, LineSet, LinkFailure};
+use super::{Breakage, Dofs, Interaction, LawEnergy, LineSet, LinkFailure};
 use crate::geom::{add, norm, perp, scale, sub, Vec2};
 use crate::model::{FailureMode, Model};
+use cohesive::CohesiveCracks;
 pub use star::Stars;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -70,11 +72,10 @@ pub struct ElasticWaveParams {
     pub corotational: bool,
     /// c_i = 2/m_i in the paper gradient; false: c_i = 1, the literal sum of eq. 6.
     pub normalise: bool,
-    /// Break links by the stress across them (brittle): tension when n·σ̄n exceeds the tensile
-    /// strength, shear when |t·σ̄n| exceeds c + max(−n·σ̄n, 0) tan φ (Mohr–Coulomb), with σ̄ the
-    /// mean stress of the two elements and the weaker material's strengths.
-    pub failure: bool,
-    /// What a link fails on when `failure` is set.
+    /// Whether links break on `criterion`, and how: brittle, or (tension) softening into a
+    /// cohesive crack that dissipates G_f per unit face (see `cohesive`); shear failure is brittle.
+    pub breakage: Breakage,
+    /// What a link fails on.
     pub criterion: FailureCriterion,
     /// The regions (indices) whose elements form the continuum; `None`: every element. Links to
     /// elements outside are left to other laws (e.g. a frame of pore springs standing on soil).
@@ -90,7 +91,7 @@ impl Default for ElasticWaveParams {
             hourglass: DEFAULT_HOURGLASS,
             corotational: true,
             normalise: true,
-            failure: false,
+            breakage: Breakage::None,
             criterion: FailureCriterion::Stress,
             regions: None,
         }
@@ -160,6 +161,8 @@ pub struct ElasticWave {
     mu: Vec<f64>,
     /// The modulus of the paper form per element.
     paper_modulus: Vec<f64>,
+    /// Cracks carrying cohesive traction (softening only).
+    cracks: CohesiveCracks,
     /// Tensile strength, cohesion (Pa) and tan φ per element.
     strength: Vec<[f64; 3]>,
     young: Vec<f64>,
@@ -234,7 +237,8 @@ impl ElasticWave {
                 PaperModulus::Young => mat(i).youngs_modulus,
             })
             .collect();
-        let faces = if params.gradient == Gradient::Cell {
+        let softening = matches!(params.breakage, Breakage::Softening { .. });
+        let faces = if params.gradient == Gradient::Cell || softening {
             let inside: Vec<bool> = (0..n).map(|i| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i]))).collect();
             crate::power::faces(model, &inside)
         } else {
@@ -244,7 +248,12 @@ impl ElasticWave {
         let mut work = Work::default();
         work.resize(n, params.gradient == Gradient::Cell);
         let strength = (0..n).map(|i| [mat(i).tensile_strength, mat(i).cohesion, mat(i).friction_coefficient()]).collect();
+        let cracks = CohesiveCracks::new(match params.breakage {
+            Breakage::Softening { fracture_energy } => fracture_energy,
+            _ => 0.0,
+        });
         ElasticWave {
+            cracks,
             strength,
             young: (0..n).map(|i| mat(i).youngs_modulus).collect(),
             weight: (0..n).map(|i| e.area[i] * model.depth).collect(),
@@ -486,12 +495,13 @@ impl Interaction for ElasticWave {
         let mut work = std::mem::take(&mut self.work);
         let stored = self.strain_stage(&u, self.params.corotational, &mut work);
         let hourglass = self.force_stage(&u, &mut work, &mut out.translation);
-        self.elastic = stored + hourglass;
+        let cohesive = self.cracks.add_forces(&e.position, &mut out.translation);
+        self.elastic = stored + hourglass + cohesive;
         self.work = work;
     }
 
     fn energy(&self) -> LawEnergy {
-        LawEnergy { elastic: self.elastic, wall_work: 0.0 }
+        LawEnergy { elastic: self.elastic, wall_work: 0.0, fracture: self.cracks.dissipated() }
     }
 
     /// The small-strain operator applied to v: exact at the reference state (the conservative
@@ -522,12 +532,15 @@ impl Interaction for ElasticWave {
             .fold(0.0, f64::max)
     }
 
-    fn lines(&self, _out: &mut LineSet) {}
+    fn lines(&self, out: &mut LineSet) {
+        self.cracks.lines(out);
+    }
 
     fn failed_links(&mut self, model: &Model, out: &mut Vec<LinkFailure>) {
-        if !self.params.failure {
+        if self.params.breakage == Breakage::None {
             return;
         }
+        let softening = matches!(self.params.breakage, Breakage::Softening { .. });
         let (e, stars, state) = (&model.elements, &self.stars, self.state());
         for i in 0..e.len() {
             for s in stars.slots(i) {
@@ -536,8 +549,8 @@ impl Interaction for ElasticWave {
                     continue;
                 }
                 let d = sub(e.position[j], e.position[i]);
-                if self.params.criterion == FailureCriterion::Strain {
-                    let (si, sj) = (self.strength[i], self.strength[j]);
+                let (si, sj) = (self.strength[i], self.strength[j]);
+                let mode = if self.params.criterion == FailureCriterion::Strain {
                     let tensile = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
                     let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
                     let reference = stars.d[s];
@@ -547,35 +560,35 @@ impl Interaction for ElasticWave {
                     let unrotated = [c * d[0] + sn * d[1], -sn * d[0] + c * d[1]];
                     let back = scale(unrotated, 1.0 / norm([c, sn]));
                     let slip = (reference[0] * back[1] - reference[1] * back[0]) / (length * length);
-                    let mode = if (norm(d) - length) / length > tensile {
+                    if (norm(d) - length) / length > tensile {
                         Some(FailureMode::Tension)
                     } else if slip.abs() > shear {
                         Some(FailureMode::Shear)
                     } else {
                         None
-                    };
-                    if let Some(mode) = mode {
-                        out.push(LinkFailure { link: stars.link[s] as usize, mode });
                     }
-                    continue;
-                }
-                let n = scale(d, 1.0 / norm(d));
-                let (a, b) = (state[i].stress, state[j].stress);
-                let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
-                let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
-                let normal = traction[0] * n[0] + traction[1] * n[1];
-                let shear = (traction[1] * n[0] - traction[0] * n[1]).abs();
-                let (si, sj) = (self.strength[i], self.strength[j]);
-                let (tensile, cohesion, friction) = (si[0].min(sj[0]), si[1].min(sj[1]), si[2].min(sj[2]));
-                let mode = if normal > tensile {
-                    Some(FailureMode::Tension)
-                } else if shear > cohesion + (-normal).max(0.0) * friction {
-                    Some(FailureMode::Shear)
                 } else {
-                    None
+                    let n = scale(d, 1.0 / norm(d));
+                    let (a, b) = (state[i].stress, state[j].stress);
+                    let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
+                    let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
+                    let normal = traction[0] * n[0] + traction[1] * n[1];
+                    let shear = (traction[1] * n[0] - traction[0] * n[1]).abs();
+                    let (tensile, cohesion, friction) = (si[0].min(sj[0]), si[1].min(sj[1]), si[2].min(sj[2]));
+                    if normal > tensile {
+                        Some(FailureMode::Tension)
+                    } else if shear > cohesion + (-normal).max(0.0) * friction {
+                        Some(FailureMode::Shear)
+                    } else {
+                        None
+                    }
                 };
                 if let Some(mode) = mode {
-                    out.push(LinkFailure { link: stars.link[s] as usize, mode });
+                    let link = stars.link[s] as usize;
+                    out.push(LinkFailure { link, mode });
+                    if softening && mode == FailureMode::Tension {
+                        self.cracks.open([i as u32, j as u32], si[0].min(sj[0]), self.faces[link].length * model.depth, norm(d));
+                    }
                 }
             }
         }

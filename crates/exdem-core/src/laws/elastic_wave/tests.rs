@@ -119,7 +119,7 @@ fn stretched_failures(tensile: f64, eps: f64) -> (Model, Vec<LinkFailure>) {
     for i in 0..model.elements.len() {
         model.elements.position[i][0] = model.elements.reference[i][0] * (1.0 + eps);
     }
-    let mut law = ElasticWave::new(&model, ElasticWaveParams { failure: true, corotational: false, ..Default::default() });
+    let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage: Breakage::Brittle, corotational: false, ..Default::default() });
     let mut f = Dofs::zeros(model.elements.len());
     law.add_forces(&model, 0.0, &mut f);
     let mut out = Vec::new();
@@ -152,7 +152,7 @@ fn a_broken_star_rebuilds_and_isolated_elements_become_dem() {
     for f in &out {
         model.links.break_link(f.link, f.mode, 0.0);
     }
-    let mut law = ElasticWave::new(&model, ElasticWaveParams { failure: true, ..Default::default() });
+    let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage: Breakage::Brittle, ..Default::default() });
     law.links_changed(&model);
     // With every link broken no element keeps a star.
     assert_eq!(model.links.broken_count(), model.links.len());
@@ -169,7 +169,7 @@ fn strain_failures(f: [f64; 4], tensile: f64, shear: f64) -> (Model, Vec<LinkFai
         let [x, z] = model.elements.reference[i];
         model.elements.position[i] = [f[0] * x + f[1] * z, f[2] * x + f[3] * z];
     }
-    let params = ElasticWaveParams { failure: true, criterion: FailureCriterion::Strain, ..Default::default() };
+    let params = ElasticWaveParams { breakage: Breakage::Brittle, criterion: FailureCriterion::Strain, ..Default::default() };
     let mut law = ElasticWave::new(&model, params);
     let mut out = Dofs::zeros(model.elements.len());
     law.add_forces(&model, 0.0, &mut out);

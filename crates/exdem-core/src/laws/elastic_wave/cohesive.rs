@@ -1,0 +1,158 @@
+//! Tension softening of the elastic-wave law: a link that fails in tension leaves the continuum
+//! at once (its face becomes a crack face of the cell gradient) and a cohesive crack takes over
+//! the face's normal traction, softening linearly with the opening.
+//!
+//! At the break the continuum stops carrying the face's traction, so a uniform stress across it
+//! is balanced by the cohesive force F = f_t L_ij l starting at full strength (an extrinsic
+//! cohesive law): the stored energy is continuous and no energy appears at the break. The
+//! opening δ = |x_j − x_i| − ρ_0 is measured from the distance at the break; on the envelope
+//! F = F_0 (1 − δ/δ_c), δ_c = 2 G_f / f_t, so a crack that separates fully has dissipated
+//! exactly G_f L_ij l whatever the element size. Unloading and reloading follow the secant to
+//! the origin (F = F(δ_max) δ/δ_max, recoverable energy ½ F δ); a closed crack (δ ≤ 0) carries
+//! nothing, contact does. The force is bounded by F_0, so the steep secant after a tiny opening
+//! cannot make the explicit step unstable; it is left out of the critical-step estimate.
+
+use crate::geom::{norm, scale, sub, Vec2};
+use crate::model::LinkState;
+
+use super::super::LineSet;
+
+/// The cohesive cracks of one law, one entry per failed link that still carries traction.
+#[derive(Clone, Debug, Default)]
+pub struct CohesiveCracks {
+    fracture_energy: f64,
+    pairs: Vec<[u32; 2]>,
+    /// F_0 = f_t L_ij l (N) and δ_c (m).
+    capacity: Vec<f64>,
+    critical: Vec<f64>,
+    /// ρ_0, the link's length at the break.
+    rest: Vec<f64>,
+    /// Largest opening so far (softening history) and the force of the last evaluation.
+    opening_max: Vec<f64>,
+    force: Vec<f64>,
+    /// G_f L l of the cracks that separated fully (J).
+    separated: f64,
+}
+
+impl CohesiveCracks {
+    pub fn new(fracture_energy: f64) -> CohesiveCracks {
+        CohesiveCracks { fracture_energy, ..Default::default() }
+    }
+
+    /// A link of face length × depth `face` between elements `pair` failed in tension at distance `rest`.
+    pub fn open(&mut self, pair: [u32; 2], tensile_strength: f64, face: f64, rest: f64) {
+        self.pairs.push(pair);
+        self.capacity.push(tensile_strength * face);
+        self.critical.push(2.0 * self.fracture_energy / tensile_strength);
+        self.rest.push(rest);
+        self.opening_max.push(0.0);
+        self.force.push(0.0);
+    }
+
+    pub fn len(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Add the cohesive forces at `position` to `out` and advance the softening history;
+    /// cracks that have opened past δ_c are dropped. Returns the recoverable energy Σ ½ F δ.
+    pub fn add_forces(&mut self, position: &[Vec2], out: &mut [Vec2]) -> f64 {
+        let mut stored = 0.0;
+        let mut k = 0;
+        while k < self.pairs.len() {
+            let [i, j] = self.pairs[k].map(|v| v as usize);
+            let d = sub(position[j], position[i]);
+            let length = norm(d);
+            let opening = length - self.rest[k];
+            let (cap, critical) = (self.capacity[k], self.critical[k]);
+            if opening >= critical {
+                // The area under the envelope: ½ F_0 δ_c = G_f L l.
+                self.separated += 0.5 * cap * critical;
+                self.remove(k);
+                continue;
+            }
+            let max = self.opening_max[k].max(opening);
+            self.opening_max[k] = max;
+            let envelope = cap * (1.0 - max / critical);
+            let f = if opening <= 0.0 {
+                0.0
+            } else if opening >= max {
+                envelope
+            } else {
+                envelope * opening / max
+            };
+            self.force[k] = f;
+            stored += 0.5 * f * opening.max(0.0);
+            let pull = scale(d, f / length);
+            out[i] = [out[i][0] + pull[0], out[i][1] + pull[1]];
+            out[j] = [out[j][0] - pull[0], out[j][1] - pull[1]];
+            k += 1;
+        }
+        stored
+    }
+
+    fn remove(&mut self, k: usize) {
+        self.pairs.swap_remove(k);
+        self.capacity.swap_remove(k);
+        self.critical.swap_remove(k);
+        self.rest.swap_remove(k);
+        self.opening_max.swap_remove(k);
+        self.force.swap_remove(k);
+    }
+
+    /// Energy the cracks have dissipated so far: the area under the envelope up to δ_max less the
+    /// secant triangle that unloading would give back, ½ F_0 δ_max per open crack.
+    pub fn dissipated(&self) -> f64 {
+        self.separated + self.capacity.iter().zip(&self.opening_max).map(|(cap, max)| 0.5 * cap * max).sum::<f64>()
+    }
+
+    /// The cracks as damaged lines, tension negative as for links.
+    pub fn lines(&self, out: &mut LineSet) {
+        for (pair, f) in self.pairs.iter().zip(&self.force) {
+            out.lines.push(*pair);
+            out.kind.push(0);
+            out.normal_force.push(-f);
+            out.state.push(LinkState::Damaged as i32);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two elements pulled apart, pushed back and pulled to separation: the work of the cohesive
+    /// force is G_f L l, the unloading follows the secant, and a closed crack carries nothing.
+    #[test]
+    fn a_crack_dissipates_the_fracture_energy_over_its_face() {
+        let (gf, ft, face) = (100.0, 1e5, 0.02);
+        let mut c = CohesiveCracks::new(gf);
+        c.open([0, 1], ft, face, 1.0);
+        let critical = 2.0 * gf / ft;
+        let mut work = 0.0;
+        let mut last = (0.0, 0.0);
+        // Opening history: to 0.3 δ_c, back to −0.1 δ_c, then out past δ_c.
+        let mut path: Vec<f64> = (0..=300).map(|k| 0.3 * critical * k as f64 / 300.0).collect();
+        path.extend((0..=400).map(|k| 0.3 * critical - 0.4 * critical * k as f64 / 400.0));
+        path.extend((0..=1200).map(|k| -0.1 * critical + 1.2 * critical * k as f64 / 1200.0));
+        for &delta in &path {
+            let mut f = vec![[0.0; 2]; 2];
+            let position = [[0.0, 0.0], [1.0 + delta, 0.0]];
+            c.add_forces(&position, &mut f);
+            // The force pulls the elements together: −f on element 1 opens it.
+            let force = -f[1][0];
+            assert!((f[0][0] + f[1][0]).abs() < 1e-12, "equal and opposite");
+            if delta > 0.0 && delta < 0.3 * critical && c.len() == 1 && c.opening_max[0] > delta + 1e-15 {
+                let expect = ft * face * (1.0 - 0.3) * delta / (0.3 * critical);
+                assert!((force - expect).abs() < 1e-9 * ft * face, "secant: {force} vs {expect}");
+            }
+            if delta <= 0.0 {
+                assert_eq!(force, 0.0, "a closed crack carries nothing");
+            }
+            work += 0.5 * (force + last.1) * (delta - last.0);
+            last = (delta, force);
+        }
+        assert_eq!(c.len(), 0, "the crack separated");
+        assert!((work - gf * face).abs() < 2e-3 * gf * face, "work {work} vs G_f L l = {}", gf * face);
+        assert!((c.dissipated() - gf * face).abs() < 1e-12 * gf * face);
+    }
+}
