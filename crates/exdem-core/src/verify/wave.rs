@@ -53,16 +53,19 @@ pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Packing {
     Hexagonal,
+    /// Square lattice: its cells are squares of side 2r, so a block's cells fill it exactly.
+    Square,
     /// Random polydisperse, radii uniform in [0.6 r, 1.4 r].
     Random,
 }
 
 /// A block [0, w] × [0, h] of elements of mean radius r with cell areas and links (touching
-/// neighbours of the hexagonal packing; power-cell neighbours of the random one).
+/// neighbours of the lattices; power-cell neighbours of the random one).
 pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed: u64) -> Result<Model> {
     let domain = Polygon::rectangle(0.0, 0.0, w, h);
     let discs = match packing {
         Packing::Hexagonal => packing::lattice(&domain, Lattice::Hexagonal, r),
+        Packing::Square => packing::lattice(&domain, Lattice::Square, r),
         Packing::Random => {
             let spec = RandomSpec { rmin: 0.6 * r, rmax: 1.4 * r, distribution: RadiusDistribution::Uniform, porosity: 0.3, seed, overlap_tolerance: 1e-3 };
             packing::random(&domain, &spec)
@@ -76,7 +79,7 @@ pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed:
         model.elements.push([d.x, d.z], d.r, a, 0, 0, rho, 1.0);
     }
     model.links = match packing {
-        Packing::Hexagonal => Links::build(&model.elements, 0.01),
+        Packing::Hexagonal | Packing::Square => Links::build(&model.elements, 0.01),
         Packing::Random => Links::power(&model.elements),
     };
     Ok(model)

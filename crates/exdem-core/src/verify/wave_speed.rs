@@ -10,6 +10,7 @@ use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, Gradient, DEFAUL
 use crate::laws::pore_springs::{calibrate, Breakage, ElasticConstants};
 use crate::material::Plane;
 use crate::laws::{Dofs, Interaction};
+use crate::geom::{scale, sub, Vec2};
 use crate::model::{dof, Model};
 use crate::simulation::Simulation;
 
@@ -274,30 +275,193 @@ fn speeds() -> Result<CaseResult> {
     ))
 }
 
-/// Frequency error of a fixed standing wave (λ = 0.8 m) against element size on hexagonal
-/// strips; the observed order is the slope of log error against log size.
-fn convergence() -> Result<CaseResult> {
-    let (mut size, mut err) = (vec![], vec![]);
-    for r in [0.04, 0.02, 0.01, 0.005] {
-        let (v, c0, _) = standing_wave_sized(Packing::Hexagonal, 0.25, 0, 4.0, true, r, 12.0)?;
-        size.push(2.0 * r);
-        err.push(relative(v, c0));
+/// Eigenvalues of the symmetric tridiagonal matrix with diagonal `diagonal` and off-diagonal `off`
+/// (off[i] joins rows i and i + 1), each with the first and last components of its unit
+/// eigenvector: implicit QL with shifts, carrying only those two rows of the eigenvector matrix
+/// (all that a Lanczos analysis reads), so O(m²). `None` if an eigenvalue does not converge.
+fn tridiagonal_eigen(diagonal: &[f64], off: &[f64]) -> Option<Vec<(f64, f64, f64)>> {
+    let m = diagonal.len();
+    let mut d = diagonal.to_vec();
+    let mut e = off.to_vec();
+    e.resize(m, 0.0);
+    let (mut first, mut last) = (vec![0.0; m], vec![0.0; m]);
+    first[0] = 1.0;
+    last[m - 1] = 1.0;
+    for l in 0..m {
+        let mut converged = false;
+        for _ in 0..100 {
+            // The first negligible off-diagonal at or below l splits the matrix there.
+            let mut k = l;
+            while k + 1 < m && e[k].abs() > f64::EPSILON * (d[k].abs() + d[k + 1].abs()) {
+                k += 1;
+            }
+            if k == l {
+                converged = true;
+                break;
+            }
+            // Shift from the leading 2 × 2 block's eigenvalue nearer d[l].
+            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+            let mut r = g.hypot(1.0);
+            g = d[k] - d[l] + e[l] / (g + r.copysign(g));
+            let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
+            let mut split = false;
+            for i in (l..k).rev() {
+                let (f, b) = (s * e[i], c * e[i]);
+                r = f.hypot(g);
+                e[i + 1] = r;
+                if r == 0.0 {
+                    d[i + 1] -= p;
+                    e[k] = 0.0;
+                    split = true;
+                    break;
+                }
+                s = f / r;
+                c = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * s + 2.0 * c * b;
+                p = s * r;
+                d[i + 1] = g + p;
+                g = c * r - b;
+                for z in [&mut first, &mut last] {
+                    let f = z[i + 1];
+                    z[i + 1] = s * z[i] + c * f;
+                    z[i] = c * z[i] - s * f;
+                }
+            }
+            if !split {
+                d[l] -= p;
+                e[l] = g;
+                e[k] = 0.0;
+            }
+        }
+        if !converged {
+            return None;
+        }
     }
+    Some((0..m).map(|i| (d[i], first[i], last[i])).collect())
+}
+
+/// Lanczos steps allowed to `modal_frequency`.
+const LANCZOS_STEPS: usize = 4000;
+
+/// The angular frequency of the law's small-strain operator K with the lumped masses M that the
+/// displacement field `shape` excites most, and the Rayleigh quotient's frequency of `shape`
+/// itself. Lanczos on A = M^-½ K M^-½ from q₁ ∝ M^½ shape (no
+/// reorthogonalisation: lost orthogonality only repeats converged Ritz values): the Ritz value
+/// θ whose vector has the largest component along q₁, accepted when its residual β |s_m| is
+/// below 1e-7 θ: an eigenvalue of A lies that close to θ, so ω is within 5e-8 relative.
+fn modal_frequency(model: &Model, law: &dyn Interaction, shape: &[Vec2]) -> Result<(f64, f64)> {
+    let n = model.elements.len();
+    let root: Vec<f64> = model.elements.mass.iter().map(|m| m.sqrt()).collect();
+    let dot = |a: &[Vec2], b: &[Vec2]| a.iter().zip(b).map(|(p, q)| p[0] * q[0] + p[1] * q[1]).sum::<f64>();
+    let mut q: Vec<Vec2> = (0..n).map(|i| scale(shape[i], root[i])).collect();
+    let start = dot(&q, &q).sqrt();
+    q.iter_mut().for_each(|v| *v = scale(*v, 1.0 / start));
+    let mut prev = vec![[0.0; 2]; n];
+    let (mut v, mut y) = (Dofs::zeros(n), Dofs::zeros(n));
+    let (mut alpha, mut beta) = (Vec::new(), Vec::new());
+    for step in 1..=LANCZOS_STEPS {
+        for i in 0..n {
+            v.translation[i] = scale(q[i], 1.0 / root[i]);
+        }
+        y.fill_zero();
+        law.add_stiffness_product(model, &v, &mut y);
+        let back = beta.last().copied().unwrap_or(0.0);
+        let mut z: Vec<Vec2> = (0..n).map(|i| sub(scale(y.translation[i], 1.0 / root[i]), scale(prev[i], back))).collect();
+        let a = dot(&z, &q);
+        z.iter_mut().zip(&q).for_each(|(zi, qi)| *zi = sub(*zi, scale(*qi, a)));
+        let b = dot(&z, &z).sqrt();
+        alpha.push(a);
+        if step % 20 == 0 {
+            let ritz = tridiagonal_eigen(&alpha, &beta).ok_or_else(|| crate::error::Error::input("modal_frequency", step, "the Lanczos matrix's eigenvalues did not converge"))?;
+            let (theta, _, last) = ritz.into_iter().fold((0.0f64, 0.0f64, 0.0f64), |best, r| if r.1.abs() > best.1.abs() { r } else { best });
+            if b * last.abs() <= 1e-7 * theta {
+                return Ok((theta.sqrt(), alpha[0].max(0.0).sqrt()));
+            }
+        }
+        beta.push(b);
+        prev = std::mem::replace(&mut q, z.iter().map(|zi| scale(*zi, 1.0 / b)).collect());
+    }
+    Err(crate::error::Error::input("modal_frequency", LANCZOS_STEPS, "the Lanczos iteration did not converge in this many steps"))
+}
+
+/// A free 1 m square plate of n × n cells of `packing` and its Lamé mode u_x = cos kx sin kz,
+/// u_z = −sin kx cos kz, k = π/L: divergence-free with σ_xz ≡ 0 and σ_xx, σ_zz vanishing on their
+/// edges, so an exact traction-free mode with ω = √2 k c_s for any ν. The plate is the union of
+/// the cells, so L = √ΣA (the cells' outer edges, not the outer elements' centres). Returns the
+/// model, the mode shape at the element centres and L.
+fn lame_plate(packing: Packing, nu: f64, n: usize) -> Result<(Model, Vec<Vec2>, f64)> {
+    let model = block(material(nu), packing, 1.0, 1.0, 0.5 / n as f64, 0)?;
+    let e = &model.elements;
+    let l = e.area.iter().sum::<f64>().sqrt();
+    let k = PI / l;
+    let shape = e.reference.iter().map(|&[x, z]| [(k * x).cos() * (k * z).sin(), -(k * x).sin() * (k * z).cos()]).collect();
+    Ok((model, shape, l))
+}
+
+/// On the plate of `lame_plate`: the element size 2r, the signed relative error of the law's
+/// frequency of the Lamé mode against √2 π c_s / L, and that of the mode shape's own Rayleigh
+/// quotient.
+fn lame_mode(packing: Packing, nu: f64, n: usize) -> Result<(f64, f64, f64)> {
+    let (model, shape, l) = lame_plate(packing, nu, n)?;
+    let law = wave_law(&model);
+    let (omega, quotient) = modal_frequency(&model, law.as_ref(), &shape)?;
+    let mat = material(nu);
+    let reference = 2f64.sqrt() * PI / l * (mat.shear_modulus() / mat.density).sqrt();
+    Ok((2.0 * model.elements.radius[0], omega / reference - 1.0, quotient / reference - 1.0))
+}
+
+/// Slope of log error against log size between the two finest sizes.
+fn observed_order(size: &[f64], error: &[f64]) -> f64 {
     let k = size.len();
-    let order = (err[k - 1] / err[k - 2]).ln() / (size[k - 1] / size[k - 2]).ln();
+    (error[k - 1] / error[k - 2]).abs().ln() / (size[k - 1] / size[k - 2]).ln()
+}
+
+/// Frequency error of the Lamé mode of a free square plate against element size, on square and
+/// hexagonal lattices; the observed order is the slope of log error against log size between the
+/// two finest sizes. The free–free P strip of wave.speeds (λ = 0.8 m) is reported beside it.
+fn convergence() -> Result<CaseResult> {
+    let nu = 0.25;
+    let mut series = Vec::new();
+    let mut orders = Vec::new();
+    let mut rows = Vec::new();
+    for (name, packing) in [("square", Packing::Square), ("hexagonal", Packing::Hexagonal)] {
+        let (mut size, mut error, mut quotient) = (vec![], vec![], vec![]);
+        for n in [8, 16, 32, 64, 128] {
+            let (d, e, q) = lame_mode(packing, nu, n)?;
+            size.push(d);
+            error.push(e);
+            quotient.push(q);
+        }
+        let order = observed_order(&size, &error);
+        rows.push(format!("{name} lattice: errors {:?}, order {order:.3}", error.iter().map(|e| format!("{e:+.2e}")).collect::<Vec<_>>()));
+        orders.push(order);
+        series.push((format!("{name}_size"), size));
+        series.push((format!("{name}_error"), error));
+        series.push((format!("{name}_quotient"), quotient));
+    }
+    let (mut size, mut error) = (vec![], vec![]);
+    for r in [0.04, 0.02, 0.01, 0.005] {
+        let (v, c0, _) = standing_wave_sized(Packing::Hexagonal, nu, 0, 4.0, true, r, 12.0)?;
+        size.push(2.0 * r);
+        error.push(v / c0 - 1.0);
+    }
+    let strip = observed_order(&size, &error);
+    series.push(("strip_size".into(), size));
+    series.push(("strip_error".into(), error));
+    series.push(("orders".into(), vec![orders[0], orders[1], strip]));
     Ok(result(
         "wave.convergence",
         &format!(
-            "observed order of the frequency error of a P standing wave (λ = 0.8 m, free–free strip, plane-wave kinematics, ν = 0.25) between the two finest element sizes; errors {:?} at d = {:?} m",
-            err.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>(),
-            size
+            "observed order of the frequency error of the Lamé mode (u_x = cos kx sin kz, u_z = −sin kx cos kz, k = π/L) of a free 1 m square plate, ν = {nu}, between the two finest element sizes d = L/64 and L/128, frequency from Lanczos on the law's stiffness with lumped masses; {}; error: the larger |order − 2| of the two lattices; free–free P strip (λ = 0.8 m, hexagonal) for comparison: order {strip:.3}",
+            rows.join("; ")
         ),
-        "second-order central differences: error ∝ (kd)²",
+        "Lamé mode, exact for free edges and any ν: ω = √2 π c_s / L; second-order differences: error ∝ d²",
         2.0,
-        order,
-        (order - 2.0).abs(),
+        orders[0],
+        orders.iter().map(|o| (o - 2.0).abs()).fold(0.0, f64::max),
         0.2,
-        vec![("size".into(), size), ("error".into(), err)],
+        series,
     ))
 }
 
@@ -450,6 +614,50 @@ mod tests {
         assert!(r.passed, "{id}: {} — measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measures, r.measured, r.reference, r.error, r.tolerance);
     }
 
+    #[test]
+    fn tridiagonal_eigen_matches_the_second_difference_matrix() {
+        // tridiag(−1, 2, −1) of size m: λ_j = 2 − 2 cos θ_j, θ_j = jπ/(m+1), unit eigenvector
+        // √(2/(m+1)) sin(k θ_j), k = 1..m.
+        let m = 40;
+        let mut ritz = super::tridiagonal_eigen(&vec![2.0; m], &vec![-1.0; m - 1]).unwrap();
+        ritz.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let norm = (2.0 / (m as f64 + 1.0)).sqrt();
+        for (j, (value, first, last)) in ritz.into_iter().enumerate() {
+            let theta = (j + 1) as f64 * std::f64::consts::PI / (m as f64 + 1.0);
+            assert!((value - (2.0 - 2.0 * theta.cos())).abs() < 1e-13, "{j}: {value}");
+            assert!((first.abs() - norm * theta.sin()).abs() < 1e-12, "{j}: first {first}");
+            assert!((last.abs() - norm * (m as f64 * theta).sin().abs()).abs() < 1e-12, "{j}: last {last}");
+        }
+    }
+    #[test]
+    fn lanczos_frequency_matches_the_time_signal_of_the_released_mode() {
+        // Released from the Lamé shape, the 16 × 16 plate oscillates (overlap 0.9999) in the mode
+        // whose frequency the Lanczos iteration gives; leapfrog's own shift is undone by
+        // ω = (2/Δt) sin(ω_Δt Δt/2).
+        use super::*;
+        use crate::geom::{add, dot};
+        for packing in [Packing::Square, Packing::Hexagonal] {
+            let l = lame_plate(packing, 0.25, 16).unwrap().2;
+            assert!((l - 1.0).abs() < 1e-12, "{packing:?}: the cells cover {l}² m², not the 1 m plate");
+        }
+        let (model, shape, _) = lame_plate(Packing::Square, 0.25, 16).unwrap();
+        let law = wave_law(&model);
+        let (lanczos, _) = modal_frequency(&model, law.as_ref(), &shape).unwrap();
+        let mut sim = Simulation::new(model, vec![law], vec![], [0.0, 0.0], 1.0).unwrap();
+        sim.dt = 0.5 * sim.critical_step().dt_critical;
+        for (p, s) in sim.model.elements.position.iter_mut().zip(&shape) {
+            *p = add(*p, scale(*s, 1e-7));
+        }
+        let modal = |sim: &Simulation| {
+            let e = &sim.model.elements;
+            (0..e.len()).map(|i| e.mass[i] * dot(e.displacement(i), shape[i])).sum::<f64>()
+        };
+        let steps = (20.0 * 2.0 * PI / lanczos / sim.dt) as usize;
+        let crossings = zero_crossings(&mut sim, steps, modal).unwrap();
+        let stepped = angular_frequency(&crossings);
+        let signal = 2.0 / sim.dt * (0.5 * stepped * sim.dt).sin();
+        assert!(relative(signal, lanczos) < 1e-6, "time signal {signal}, Lanczos {lanczos}");
+    }
     #[test]
     fn wave_convergence() {
         check("wave.convergence");
