@@ -305,14 +305,17 @@ def _(r, ax):
 @plot("wave.convergence")
 def _(r, ax):
     s = r["series"]
-    ax.loglog(s["size"], s["error"], "o-", label="exdem")
-    h = np.asarray(s["size"])
-    ax.loglog(h, s["error"][-1] * (h / h[-1]) ** 2, "k:", label="slope 2")
+    square, hexagonal, strip = s["orders"]
+    ax.loglog(s["square_size"], s["square_error"], "o-", label=f"plate, square lattice (order {square:.2f})")
+    ax.loglog(s["hexagonal_size"], s["hexagonal_error"], "s-", label=f"plate, hexagonal lattice (order {hexagonal:.2f})")
+    ax.loglog(s["square_size"], s["square_quotient"], "o:", color="C0", alpha=0.5, label="plate, square: Rayleigh quotient of the exact shape")
+    ax.loglog(s["strip_size"], s["strip_error"], "^--", color="gray", label=f"P strip, λ = 0.8 m (order {strip:.2f})")
+    h = np.asarray(s["square_size"])
+    ax.loglog(h, s["square_error"][-1] * (h / h[-1]) ** 2, "k:", label="slope 2")
     ax.set_xlabel("element size d (m)")
     ax.set_ylabel("relative frequency error")
-    ax.set_title(f"Standing wave, λ = 0.8 m: observed order {r['measured']:.2f}")
-    ax.legend()
-
+    ax.set_title(f"Lamé mode of a free 1 m square plate: observed order {r['measured']:.2f}")
+    ax.legend(fontsize=7)
 
 
 @plot("wave.interface")
