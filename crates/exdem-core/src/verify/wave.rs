@@ -54,13 +54,14 @@ pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Packing {
     Hexagonal,
+    /// Square lattice: its cells are squares of side 2r, so a block's cells fill it exactly.
     Square,
     /// Random polydisperse, radii uniform in [0.6 r, 1.4 r].
     Random,
 }
 
 /// A block [0, w] × [0, h] of elements of mean radius r with cell areas and links (touching
-/// neighbours of the hexagonal packing; power-cell neighbours of the random one).
+/// neighbours of the lattices; power-cell neighbours of the random one).
 pub(crate) fn block(m: Material, packing: Packing, w: f64, h: f64, r: f64, seed: u64) -> Result<Model> {
     let domain = Polygon::rectangle(0.0, 0.0, w, h);
     let discs = match packing {
