@@ -115,7 +115,8 @@ class Simulation:
 
     def energy(self) -> dict:
         """Energy terms (J per metre of depth): kinetic, gravity_potential, elastic,
-        contact_dissipated, damping_dissipated, boundary_work and their balance."""
+        contact_dissipated (of which fracture_dissipated went into opening the elastic-wave law's
+        softening cracks), damping_dissipated, boundary_work and their balance."""
         return self._sim.energy()
 
     def element_fields(self) -> dict[str, np.ndarray]:

@@ -318,6 +318,7 @@ impl Simulation {
             ("elastic", e.elastic),
             ("contact_dissipated", e.contact_dissipated),
             ("damping_dissipated", e.damping_dissipated),
+            ("fracture_dissipated", e.fracture_dissipated),
             ("boundary_work", e.boundary_work),
             ("radiated", e.radiated),
             ("balance", e.balance()),

@@ -498,10 +498,9 @@ struct Pull {
     at_notch: usize,
     tension: usize,
     residual: f64,
-    /// Energy dissipated by the interactions (the books' residual) and G_f Σ L l over the faces
-    /// of the links broken in tension.
+    /// Energy dissipated by the interactions (the books' remainder) and, of it, booked by the
+    /// softening cracks.
     dissipated: f64,
-    fracture_work: f64,
     fracture: f64,
     /// Σ L l of the intact links across the middle at the start.
     ligament: f64,
@@ -619,11 +618,9 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
         })
         .count();
     let tension = failed.iter().filter(|&&k| links.failure_mode[k] == crate::model::FailureMode::Tension as u8).count();
-    let fracture_energy = if let Breakage::Softening { fracture_energy } = breakage { fracture_energy } else { 0.0 };
-    let fracture_work = failed.iter().filter(|&&k| links.failure_mode[k] == crate::model::FailureMode::Tension as u8).map(|&k| fracture_energy * faces[k].length * sim.model.depth).sum();
     let energy = sim.energy();
     let (dissipated, fracture) = (energy.contact_dissipated, energy.fracture_dissipated);
-    Ok(Pull { peak, broken: failed.len(), at_notch, tension, residual: mean_stress(&sim).abs() / peak, dissipated, fracture_work, fracture, ligament, series: vec![("time".into(), time), ("stress".into(), stress), ("broken".into(), count)] })
+    Ok(Pull { peak, broken: failed.len(), at_notch, tension, residual: mean_stress(&sim).abs() / peak, dissipated, fracture, ligament, series: vec![("time".into(), time), ("stress".into(), stress), ("broken".into(), count)] })
 }
 
 fn fracture() -> Result<CaseResult> {

@@ -49,10 +49,6 @@ impl CohesiveCracks {
         self.force.push(0.0);
     }
 
-    pub fn len(&self) -> usize {
-        self.pairs.len()
-    }
-
     /// Add the cohesive forces at `position` to `out` and advance the softening history;
     /// cracks that have opened past δ_c are dropped. Returns the recoverable energy Σ ½ F δ.
     pub fn add_forces(&mut self, position: &[Vec2], out: &mut [Vec2]) -> f64 {
@@ -141,7 +137,7 @@ mod tests {
             // The force pulls the elements together: −f on element 1 opens it.
             let force = -f[1][0];
             assert!((f[0][0] + f[1][0]).abs() < 1e-12, "equal and opposite");
-            if delta > 0.0 && delta < 0.3 * critical && c.len() == 1 && c.opening_max[0] > delta + 1e-15 {
+            if delta > 0.0 && delta < 0.3 * critical && c.pairs.len() == 1 && c.opening_max[0] > delta + 1e-15 {
                 let expect = ft * face * (1.0 - 0.3) * delta / (0.3 * critical);
                 assert!((force - expect).abs() < 1e-9 * ft * face, "secant: {force} vs {expect}");
             }
@@ -151,7 +147,7 @@ mod tests {
             work += 0.5 * (force + last.1) * (delta - last.0);
             last = (delta, force);
         }
-        assert_eq!(c.len(), 0, "the crack separated");
+        assert_eq!(c.pairs.len(), 0, "the crack separated");
         assert!((work - gf * face).abs() < 2e-3 * gf * face, "work {work} vs G_f L l = {}", gf * face);
         assert!((c.dissipated() - gf * face).abs() < 1e-12 * gf * face);
     }
