@@ -672,7 +672,8 @@ fn softening() -> Result<CaseResult> {
         booked.push(p.fracture / (fracture_energy * ligament));
         broken.push(p.broken as f64);
         at_notch.push(p.at_notch as f64);
-        peak.push(p.peak);
+        // The ligament at f_t carries f_t × ligament / H of mean stress over the block's height.
+        peak.push(p.peak / (1e5 * ligament / 0.32));
         series.extend(p.series.into_iter().map(|(name, v)| (format!("{name}_d{}", 2.0 * r), v)));
     }
     let error = ratio.iter().map(|x| (x - 1.0).abs()).fold(0.0, f64::max);
@@ -680,10 +681,10 @@ fn softening() -> Result<CaseResult> {
     Ok(result(
         "wave.softening",
         &format!(
-            "energy dissipated (the energy books' remainder) in pulling a double-edge-notched square-lattice block apart (ligament 0.5 H, G_f = {fracture_energy} J/m², f_t = 1e5 Pa, E = 1e8 Pa, cohesive cracks) over G_f × ligament × l, at element sizes d = {size:?} m: {}; booked by the cracks {}; links broken (pre-cut included) {broken:?}, within 2 r of the notch line {at_notch:?}; peak mean σ_xx {} Pa",
+            "energy dissipated (the energy books' remainder) in pulling a double-edge-notched square-lattice block apart (ligament 0.5 H, G_f = {fracture_energy} J/m², f_t = 1e5 Pa, E = 1e8 Pa, cohesive cracks) over G_f × ligament × l, at element sizes d = {size:?} m: {}; booked by the cracks {}; links broken (pre-cut included) {broken:?}, within 2 r of the notch line {at_notch:?}; peak mean σ_xx over f_t × ligament / H {}",
             ratio.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
             booked.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
-            peak.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(", "),
+            peak.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
         ),
         "a crack that separates fully dissipates G_f per unit area of its faces",
         1.0,
