@@ -290,15 +290,19 @@ def _(r, ax):
 @plot("wave.fracture")
 def _(r, ax):
     s = r["series"]
-    ax.plot(np.asarray(s["time"]), np.asarray(s["stress"]) / 1e3, label="mean σ_xx, stress criterion")
-    ax.plot(np.asarray(s["time_strain_criterion"]), np.asarray(s["stress_strain_criterion"]) / 1e3, "--", label="mean σ_xx, strain criterion")
+    ax.plot(np.asarray(s["time"]), np.asarray(s["stress"]) / 1e3, label="mean σ_xx, principal-stress criterion")
+    ax.plot(np.asarray(s["time_stress_criterion"]), np.asarray(s["stress_stress_criterion"]) / 1e3, "-.", label="mean σ_xx, normal stress on the face")
+    ax.plot(np.asarray(s["time_strain_criterion"]), np.asarray(s["stress_strain_criterion"]) / 1e3, "--", label="mean σ_xx, link strain")
     ax.axhline(90.0, color="k", ls=":", label="0.9 f_t (notch)")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("kPa")
     ax2 = ax.twinx()
-    ax2.plot(np.asarray(s["time"]), s["broken"], "r", lw=0.8, label="broken links (stress)")
+    ax2.plot(np.asarray(s["time"]), s["broken"], "r", lw=0.8, label="broken links (principal)")
+    ax2.plot(np.asarray(s["time_stress_criterion"]), s["broken_stress_criterion"], "r-.", lw=0.8, label="broken links (normal stress)")
     ax2.set_ylabel("broken links", color="r")
-    ax.set_title(f"Notched block pulled apart: peak {r['measured'] / 9e4:.4f} × 0.9 f_t; clean split not met", fontsize=9)
+    broken, at_notch = (int(x) for x in s["broken_at_notch"])
+    split = "clean split" if r["passed"] else f"clean split not met: {at_notch} of {broken} breaks at the notch"
+    ax.set_title(f"Notched block pulled apart: peak {r['measured'] / 9e4:.4f} × 0.9 f_t; {split}", fontsize=8)
     ax.legend(fontsize=7, loc="upper left")
 
 

@@ -247,7 +247,7 @@ pub struct ElasticWaveSpec {
     pub breakage: BreakageSpec,
     /// G_f (J/m²), with breakage = "softening".
     pub fracture_energy: Option<f64>,
-    /// What links fail on: "stress" (default) or "strain".
+    /// What links fail on: "principal" (default), "stress" or "strain".
     #[serde(default)]
     pub criterion: CriterionSpec,
     /// Regions whose elements form the continuum (default: all); links to other elements are
@@ -259,6 +259,7 @@ pub struct ElasticWaveSpec {
 #[serde(rename_all = "snake_case")]
 pub enum CriterionSpec {
     #[default]
+    Principal,
     Stress,
     Strain,
 }
@@ -1155,6 +1156,7 @@ impl CaseFile {
             }
             let regions = wave_scope.flatten();
             let criterion = match ew.criterion {
+                CriterionSpec::Principal => FailureCriterion::Principal,
                 CriterionSpec::Stress => FailureCriterion::Stress,
                 CriterionSpec::Strain => FailureCriterion::Strain,
             };

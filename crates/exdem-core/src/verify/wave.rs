@@ -614,7 +614,8 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
         .iter()
         .filter(|&&k| {
             let [i, j] = links.pairs[k];
-            (0.5 * (e.reference[i as usize][0] + e.reference[j as usize][0]) - middle).abs() < 2.0 * r
+            // The weak column's own links reach 2 r from the middle.
+            (0.5 * (e.reference[i as usize][0] + e.reference[j as usize][0]) - middle).abs() <= 2.0 * r * (1.0 + 1e-9)
         })
         .count();
     let tension = failed.iter().filter(|&&k| links.failure_mode[k] == crate::model::FailureMode::Tension as u8).count();
@@ -624,33 +625,33 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
 }
 
 fn fracture() -> Result<CaseResult> {
+    let principal = pull_apart(Packing::Hexagonal, Notch::WeakColumn, FailureCriterion::Principal, Breakage::Brittle, 0.01)?;
     let stress = pull_apart(Packing::Hexagonal, Notch::WeakColumn, FailureCriterion::Stress, Breakage::Brittle, 0.01)?;
     let strain = pull_apart(Packing::Hexagonal, Notch::WeakColumn, FailureCriterion::Strain, Breakage::Brittle, 0.01)?;
-    // Stress criterion: the links along the load fail when σ_xx reaches the notch's 0.9 f_t.
+    // Principal and normal-stress criteria: the links along the load fail when σ_xx reaches the
+    // notch's 0.9 f_t.
     let reference = 0.9e5;
     // Pass: the right peak, and a clean split at the notch (every broken link there, in tension,
     // the pieces free of stress afterwards).
     let clean = |p: &Pull| p.broken > 0 && p.at_notch == p.broken && p.tension == p.broken && p.residual < 0.01;
-    let error = if clean(&stress) { (stress.peak - reference).abs() / reference } else { f64::INFINITY };
-    let mut series = stress.series.clone();
-    series.extend(strain.series.into_iter().map(|(name, v)| (format!("{name}_strain_criterion"), v)));
+    let error = if clean(&principal) { (principal.peak - reference).abs() / reference } else { f64::INFINITY };
+    let describe = |p: &Pull| format!("peak {:.4} × 0.9 f_t, {} links broken ({} within 2 r of the notch, {} in tension), mean σ_xx after / peak {:.3}{}", p.peak / reference, p.broken, p.at_notch, p.tension, p.residual, if clean(p) { "" } else { " — NOT a clean split" });
+    let mut series = principal.series.clone();
+    series.push(("broken_at_notch".into(), vec![principal.broken as f64, principal.at_notch as f64]));
+    for (name, p) in [("stress", &stress), ("strain", &strain)] {
+        series.extend(p.series.iter().map(|(key, v)| (format!("{key}_{name}_criterion"), v.clone())));
+    }
     Ok(result(
         "wave.fracture",
         &format!(
-            "peak mean σ_xx of a hexagonal block pulled apart (brittle links, stress criterion, cell gradient) against the tensile strength of its weaker middle column, and a clean split there; broken links {} ({} within 2 r of the notch, {} in tension), mean σ_xx after / peak {:.2}{}. Strain criterion (f_t/E) on the same block: peak {:.4} of 0.9 f_t/(1 − ν²), {} links broken, {} at the notch, residual {:.2}",
-            stress.broken,
-            stress.at_notch,
-            stress.tension,
-            stress.residual,
-            if clean(&stress) { "" } else { " — NOT a clean split: links also break away from the notch after the first crack" },
-            strain.peak / (reference / (1.0 - 0.25f64.powi(2))),
-            strain.broken,
-            strain.at_notch,
-            strain.residual
+            "peak mean σ_xx of a hexagonal block pulled apart (brittle links, cell gradient) against the tensile strength of its weaker middle column, and a clean split there. Principal-stress criterion (default): {}. Normal stress on the face: {}. Link strain (f_t/E; peak against 0.9 f_t, the closed form being 0.9 f_t/(1 − ν²)): {}",
+            describe(&principal),
+            describe(&stress),
+            describe(&strain),
         ),
-        "a link fails when n·σ̄n reaches the tensile strength; under uniaxial stress the links along the load carry σ_xx",
+        "a link fails when σ₁ of the mean stress reaches the tensile strength; under uniaxial stress σ₁ = σ_xx",
         reference,
-        stress.peak,
+        principal.peak,
         error,
         0.02,
         series,
@@ -665,7 +666,7 @@ fn softening() -> Result<CaseResult> {
     let (mut size, mut ratio, mut booked, mut broken, mut at_notch, mut peak) = (vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut series = vec![];
     for r in [0.02, 0.01] {
-        let p = pull_apart(Packing::Square, Notch::Cut(depth), FailureCriterion::Stress, Breakage::Softening { fracture_energy }, r)?;
+        let p = pull_apart(Packing::Square, Notch::Cut(depth), FailureCriterion::Principal, Breakage::Softening { fracture_energy }, r)?;
         let ligament = p.ligament;
         size.push(2.0 * r);
         ratio.push(p.dissipated / (fracture_energy * ligament));
@@ -711,10 +712,12 @@ mod tests {
 
     #[test]
     fn fracture_starts_at_the_notch_strength() {
-        // The registered case also demands a clean split, which is not met (docs/verification.md).
-        let p = super::pull_apart(super::Packing::Hexagonal, super::Notch::WeakColumn, crate::laws::elastic_wave::FailureCriterion::Stress, crate::laws::Breakage::Brittle, 0.01).unwrap();
+        // The registered case also demands that every broken link be at the notch, which is not
+        // met (docs/verification.md); this holds the peak, the separation and most breaks there.
+        let p = super::pull_apart(super::Packing::Hexagonal, super::Notch::WeakColumn, crate::laws::elastic_wave::FailureCriterion::Principal, crate::laws::Breakage::Brittle, 0.01).unwrap();
         assert!((p.peak / 0.9e5 - 1.0).abs() < 0.02, "peak {} of 0.9 f_t", p.peak / 0.9e5);
-        assert!(p.at_notch > 0 && p.tension == p.broken);
+        assert!(p.tension == p.broken && p.residual < 0.01, "pieces apart: residual {}", p.residual);
+        assert!(10 * p.at_notch >= 9 * p.broken, "{} of {} at the notch", p.at_notch, p.broken);
     }
 
     #[test]

@@ -39,10 +39,11 @@ impl CohesiveCracks {
         CohesiveCracks { fracture_energy, ..Default::default() }
     }
 
-    /// A link of face length × depth `face` between elements `pair` failed in tension at distance `rest`.
-    pub fn open(&mut self, pair: [u32; 2], tensile_strength: f64, face: f64, rest: f64) {
+    /// A link of face length × depth `face` between elements `pair` failed in tension at distance
+    /// `rest`, its face carrying the normal traction `traction` (≤ the tensile strength).
+    pub fn open(&mut self, pair: [u32; 2], traction: f64, tensile_strength: f64, face: f64, rest: f64) {
         self.pairs.push(pair);
-        self.capacity.push(tensile_strength * face);
+        self.capacity.push(traction * face);
         self.critical.push(2.0 * self.fracture_energy / tensile_strength);
         self.rest.push(rest);
         self.opening_max.push(0.0);
@@ -122,7 +123,7 @@ mod tests {
     fn a_crack_dissipates_the_fracture_energy_over_its_face() {
         let (gf, ft, face) = (100.0, 1e5, 0.02);
         let mut c = CohesiveCracks::new(gf);
-        c.open([0, 1], ft, face, 1.0);
+        c.open([0, 1], ft, ft, face, 1.0);
         let critical = 2.0 * gf / ft;
         let mut work = 0.0;
         let mut last = (0.0, 0.0);

@@ -92,7 +92,7 @@ impl Default for ElasticWaveParams {
             corotational: true,
             normalise: true,
             breakage: Breakage::None,
-            criterion: FailureCriterion::Stress,
+            criterion: FailureCriterion::Principal,
             regions: None,
         }
     }
@@ -108,6 +108,11 @@ pub enum FailureCriterion {
     /// when (|x_j − x_i| − L0)/L0 exceeds f_t/E, shear when the tangential part of the corotated
     /// relative displacement over L0 exceeds c/G.
     Strain,
+    /// The mean stress of the two elements, tension on its largest principal stress: a link
+    /// fails when σ₁ exceeds the tensile strength and the link is within 60° of σ₁'s direction,
+    /// so a crack normal to σ₁ cuts every face it must (on a hexagonal lattice also the faces at
+    /// 30° to it); shear as `Stress`.
+    Principal,
 }
 
 /// Default hourglass coefficient α (see docs/theory.md: lifts the odd–even modes, changes wave
@@ -550,8 +555,11 @@ impl Interaction for ElasticWave {
                 }
                 let d = sub(e.position[j], e.position[i]);
                 let (si, sj) = (self.strength[i], self.strength[j]);
+                let tensile = si[0].min(sj[0]);
+                // The normal traction on the face when it fails (the strain criterion: f_t).
+                let mut normal = tensile;
                 let mode = if self.params.criterion == FailureCriterion::Strain {
-                    let tensile = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
+                    let tensile_strain = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
                     let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
                     let reference = stars.d[s];
                     let length = norm(reference);
@@ -560,7 +568,7 @@ impl Interaction for ElasticWave {
                     let unrotated = [c * d[0] + sn * d[1], -sn * d[0] + c * d[1]];
                     let back = scale(unrotated, 1.0 / norm([c, sn]));
                     let slip = (reference[0] * back[1] - reference[1] * back[0]) / (length * length);
-                    if (norm(d) - length) / length > tensile {
+                    if (norm(d) - length) / length > tensile_strain {
                         Some(FailureMode::Tension)
                     } else if slip.abs() > shear {
                         Some(FailureMode::Shear)
@@ -572,10 +580,17 @@ impl Interaction for ElasticWave {
                     let (a, b) = (state[i].stress, state[j].stress);
                     let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
                     let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
-                    let normal = traction[0] * n[0] + traction[1] * n[1];
+                    normal = traction[0] * n[0] + traction[1] * n[1];
                     let shear = (traction[1] * n[0] - traction[0] * n[1]).abs();
-                    let (tensile, cohesion, friction) = (si[0].min(sj[0]), si[1].min(sj[1]), si[2].min(sj[2]));
-                    if normal > tensile {
+                    let (cohesion, friction) = (si[1].min(sj[1]), si[2].min(sj[2]));
+                    let opens = if self.params.criterion == FailureCriterion::Principal {
+                        let (centre, radius) = (0.5 * (sig[0] + sig[1]), (0.25 * (sig[0] - sig[1]).powi(2) + sig[2] * sig[2]).sqrt());
+                        // n·σn = centre + radius cos 2θ, θ the angle to σ₁: within 60° when cos 2θ ≥ −½.
+                        centre + radius > tensile && normal - centre >= -0.5 * radius
+                    } else {
+                        normal > tensile
+                    };
+                    if opens {
                         Some(FailureMode::Tension)
                     } else if shear > cohesion + (-normal).max(0.0) * friction {
                         Some(FailureMode::Shear)
@@ -587,7 +602,7 @@ impl Interaction for ElasticWave {
                     let link = stars.link[s] as usize;
                     out.push(LinkFailure { link, mode });
                     if softening && mode == FailureMode::Tension {
-                        self.cracks.open([i as u32, j as u32], si[0].min(sj[0]), self.faces[link].length * model.depth, norm(d));
+                        self.cracks.open([i as u32, j as u32], normal.min(tensile), tensile, self.faces[link].length * model.depth, norm(d));
                     }
                 }
             }

@@ -111,7 +111,7 @@ fn parallel_forces_are_bit_identical_to_serial() {
 
 /// A hexagonal block stretched by ε along x: σ_xx = (λ+2μ) ε on every link direction's normal
 /// stress n·σn = (λ+2μ) ε cos²θ + λ ε sin²θ.
-fn stretched_failures(tensile: f64, eps: f64) -> (Model, Vec<LinkFailure>) {
+fn stretched_failures(tensile: f64, eps: f64, criterion: FailureCriterion) -> (Model, Vec<LinkFailure>) {
     let mut mat = material(0.25);
     mat.tensile_strength = tensile;
     mat.cohesion = 1e12;
@@ -119,12 +119,26 @@ fn stretched_failures(tensile: f64, eps: f64) -> (Model, Vec<LinkFailure>) {
     for i in 0..model.elements.len() {
         model.elements.position[i][0] = model.elements.reference[i][0] * (1.0 + eps);
     }
-    let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage: Breakage::Brittle, corotational: false, ..Default::default() });
+    let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage: Breakage::Brittle, criterion, corotational: false, ..Default::default() });
     let mut f = Dofs::zeros(model.elements.len());
     law.add_forces(&model, 0.0, &mut f);
     let mut out = Vec::new();
     law.failed_links(&model, &mut out);
     (model, out)
+}
+
+#[test]
+fn links_within_60_degrees_of_the_principal_stress_break_when_it_exceeds_the_strength() {
+    let m = material(0.25);
+    let (lam, mu) = (m.lame_lambda(crate::material::Plane::Strain), m.shear_modulus());
+    let eps = 1e-4;
+    // σ₁ = σ_xx = (λ+2μ)ε along the stretch; the hexagonal links lie at 0° and ±60° to it.
+    let sigma1 = (lam + 2.0 * mu) * eps;
+    let (model, out) = stretched_failures(0.99 * sigma1, eps, FailureCriterion::Principal);
+    assert_eq!(out.len(), model.links.len(), "every link is within 60° of σ₁");
+    assert!(out.iter().all(|f| f.mode == FailureMode::Tension));
+    let (_, none) = stretched_failures(1.01 * sigma1, eps, FailureCriterion::Principal);
+    assert!(none.is_empty());
 }
 
 #[test]
@@ -135,20 +149,20 @@ fn links_break_in_tension_where_the_normal_stress_exceeds_the_strength() {
     let along = (lam + 2.0 * mu) * eps;
     // Horizontal links carry (λ+2μ)ε, the ±60° links (λ+2μ)ε/4 + 3λε/4.
     let diagonal = 0.25 * along + 0.75 * lam * eps;
-    let (model, out) = stretched_failures(0.5 * (along + diagonal), eps);
+    let (model, out) = stretched_failures(0.5 * (along + diagonal), eps, FailureCriterion::Stress);
     assert!(!out.is_empty() && out.iter().all(|f| f.mode == FailureMode::Tension));
     for f in &out {
         let [i, j] = model.links.pairs[f.link];
         let d = sub(model.elements.reference[j as usize], model.elements.reference[i as usize]);
         assert!(d[1].abs() < 1e-9, "only horizontal links break, got {d:?}");
     }
-    let (_, none) = stretched_failures(1.01 * along, eps);
+    let (_, none) = stretched_failures(1.01 * along, eps, FailureCriterion::Stress);
     assert!(none.is_empty());
 }
 
 #[test]
 fn a_broken_star_rebuilds_and_isolated_elements_become_dem() {
-    let (mut model, out) = stretched_failures(0.0, 1e-4);
+    let (mut model, out) = stretched_failures(0.0, 1e-4, FailureCriterion::Stress);
     for f in &out {
         model.links.break_link(f.link, f.mode, 0.0);
     }
