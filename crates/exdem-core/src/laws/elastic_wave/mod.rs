@@ -113,16 +113,6 @@ pub enum FailureCriterion {
 /// speeds at order (kd)²).
 pub const DEFAULT_HOURGLASS: f64 = 0.1;
 
-/// What stage 2 reads of every neighbour, packed in one cache line.
-#[derive(Clone, Copy, Debug, Default)]
-#[repr(C, align(64))]
-struct Kinematics {
-    /// ∇u = F − I as [xx, xz, zx, zz], H_ab = ∂u_a/∂X_b.
-    grad: [f64; 4],
-    /// First Piola stress P = R σ̃ (Pa), same layout.
-    piola: [f64; 4],
-}
-
 /// What the paper form reads of every neighbour besides the kinematics.
 #[derive(Clone, Copy, Debug, Default)]
 struct Local {
@@ -172,28 +162,28 @@ pub struct ElasticWave {
     product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
 }
 
-/// The per-element state of one force evaluation.
+/// The per-element state of one force evaluation. Each pass writes only what a later pass or
+/// the output reads, so the link sweeps stream few bytes.
 #[derive(Default)]
 struct Work {
-    kin: Vec<Kinematics>,
-    local: Vec<Local>,
     /// The gradient H_i the stress comes from (the star gradient, or the cell gradient).
-    cell: Vec<[f64; 4]>,
-    /// Cell gradient only: the corrected gradient G_i (stage 1a) and the adjoint T_i = ∂W/∂G_i
-    /// (stage 2a).
-    corrected: Vec<[f64; 4]>,
-    adjoint: Vec<[f64; 4]>,
+    strain: Vec<[f64; 4]>,
+    /// Cell gradient only: the corrected gradient G_i (stage 1a); otherwise G_i = H_i.
+    star: Vec<[f64; 4]>,
+    /// Cell gradient only: the first Piola stress P_i, read by stages 2a and 2.
+    piola: Vec<[f64; 4]>,
+    /// M_i of the pair force (M_i + M_j) d_ij (see `force_stage`).
+    pair: Vec<[f64; 4]>,
+    /// Paper force form only.
+    local: Vec<Local>,
 }
 
 impl Work {
-    fn resize(&mut self, n: usize, cell: bool) {
-        self.kin.resize(n, Kinematics::default());
-        self.local.resize(n, Local::default());
-        self.cell.resize(n, [0.0; 4]);
-        let m = if cell { n } else { 0 };
-        for v in [&mut self.corrected, &mut self.adjoint] {
-            v.resize(m, [0.0; 4]);
+    fn resize(&mut self, n: usize) {
+        for v in [&mut self.strain, &mut self.star, &mut self.piola, &mut self.pair] {
+            v.resize(n, [0.0; 4]);
         }
+        self.local.resize(n, Local::default());
     }
 }
 
@@ -212,6 +202,22 @@ fn mat_vec(m: &[f64; 4], v: Vec2) -> Vec2 {
 #[inline]
 fn add_outer(a: [f64; 4], v: Vec2, w: Vec2) -> [f64; 4] {
     [a[0] + v[0] * w[0], a[1] + v[0] * w[1], a[2] + v[1] * w[0], a[3] + v[1] * w[1]]
+}
+
+/// A B for a symmetric B = [xx, xz, zz].
+#[inline]
+fn mat_mul_symmetric(a: &[f64; 4], b: &[f64; 3]) -> [f64; 4] {
+    [a[0] * b[0] + a[1] * b[1], a[0] * b[1] + a[1] * b[2], a[2] * b[0] + a[3] * b[1], a[2] * b[1] + a[3] * b[2]]
+}
+
+#[inline]
+fn add4(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+}
+
+#[inline]
+fn scale4(a: [f64; 4], s: f64) -> [f64; 4] {
+    a.map(|v| v * s)
 }
 
 /// A B (`transpose`: A Bᵀ).
@@ -242,7 +248,7 @@ impl ElasticWave {
         };
         let stars = Stars::build(model, &params, &mu, &faces);
         let mut work = Work::default();
-        work.resize(n, params.gradient == Gradient::Cell);
+        work.resize(n);
         let strength = (0..n).map(|i| [mat(i).tensile_strength, mat(i).cohesion, mat(i).friction_coefficient()]).collect();
         ElasticWave {
             strength,
@@ -283,7 +289,7 @@ impl ElasticWave {
 
     /// Polar rotation, strain, stress and energy of element i with displacement gradient h.
     #[inline(always)]
-    fn constitutive(&self, i: usize, h: [f64; 4], corotational: bool, angle: bool) -> (Kinematics, ElementState) {
+    fn constitutive(&self, i: usize, h: [f64; 4], corotational: bool, angle: bool) -> ([f64; 4], ElementState) {
         let (rot, eps, a) = if corotational {
             // tan θ = (F_zx − F_xz) / (F_xx + F_zz) makes Rᵀ F symmetric.
             let (y, x) = (h[2] - h[1], 2.0 + h[0] + h[3]);
@@ -301,7 +307,7 @@ impl ElasticWave {
         let tr = eps[0] + eps[1];
         let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
         let [c, s] = rot;
-        let kin = Kinematics { grad: h, piola: [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]] };
+        let piola = [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]];
         let state = ElementState {
             rotation: rot,
             b: tr,
@@ -310,7 +316,7 @@ impl ElasticWave {
             stress: rotate_symmetric(sig, rot),
             energy: 0.5 * self.weight[i] * (sig[0] * eps[0] + sig[1] * eps[1] + 2.0 * sig[2] * eps[2]),
         };
-        (kin, state)
+        (piola, state)
     }
 
     fn active(&self, i: usize) -> bool {
@@ -320,75 +326,113 @@ impl ElasticWave {
     /// Strain state of element i at the last force evaluation.
     fn element_state(&self, i: usize) -> ElementState {
         if self.active(i) {
-            self.constitutive(i, self.work.cell[i], self.params.corotational, true).1
+            self.constitutive(i, self.work.strain[i], self.params.corotational, true).1
         } else {
             ElementState { rotation: [1.0, 0.0], ..ElementState::default() }
         }
     }
 
-    /// G_i = Σ_j (u_j − u_i) ⊗ g_ij, the one-ring gradient of stage 1.
+    /// G_i = Σ_j (u_j − u_i) ⊗ g_ij = [Σ_j φ_ij (u_j − u_i) ⊗ d_ij] B_i, the one-ring gradient of
+    /// stage 1 (`x`: reference positions).
     #[inline(always)]
-    fn star_gradient(&self, i: usize, u: &impl Fn(usize) -> Vec2) -> [f64; 4] {
+    fn star_gradient(&self, i: usize, u: &impl Fn(usize) -> Vec2, x: &[Vec2]) -> [f64; 4] {
         let stars = &self.stars;
-        let ui = u(i);
-        stars.slots(i).fold([0.0; 4], |h, s| add_outer(h, sub(u(stars.neighbour[s] as usize), ui), stars.g[s]))
+        let (ui, xi) = (u(i), x[i]);
+        let sum = stars.slots(i).fold([0.0; 4], |h, s| {
+            let j = stars.neighbour[s] as usize;
+            let d = sub(x[j], xi);
+            add_outer(h, scale(sub(u(j), ui), stars.phi(d)), d)
+        });
+        mat_mul_symmetric(&sum, &stars.inverse[i])
     }
 
-    /// Stage 1: ∇u, polar rotation, b, a and stress of every element for displacements `u`;
-    /// returns the stored energy Σ A_i l ψ(ε_i).
+    /// H_i = G_i C_i + (1/(A_i l)) Σ_j σ_ij (u_j − u_i + G_j (m_ij − X_j)) ⊗ d_ij, the cell
+    /// gradient of element i from the corrected gradients `star`.
+    #[inline(always)]
+    fn cell_gradient(&self, i: usize, g: &[f64; 4], star: &[[f64; 4]], u: &impl Fn(usize) -> Vec2, x: &[Vec2]) -> [f64; 4] {
+        let stars = &self.stars;
+        let (ui, xi) = (u(i), x[i]);
+        let mut sum = [0.0; 4];
+        for s in stars.slots(i) {
+            let j = stars.neighbour[s] as usize;
+            let (d, face) = (sub(x[j], xi), stars.face[s]);
+            let v = add(sub(u(j), ui), mat_vec(&star[j], sub(face.r, d)));
+            sum = add_outer(sum, scale(v, face.sigma), d);
+        }
+        add4(mat_mul(g, &stars.c[i], false), scale4(sum, 1.0 / self.weight[i]))
+    }
+
+    /// M_i from the stress part `q` of element i's pair forces (A_i l P_i B_i, or T_i B_i): less
+    /// k_i G_i, the hourglass part, where φ = 1 lets it fold in (else `force_stage` adds it).
+    #[inline(always)]
+    fn pair_matrix(&self, i: usize, q: [f64; 4], g: &[f64; 4]) -> [f64; 4] {
+        if self.stars.scaled {
+            q
+        } else {
+            let k = self.stars.k_hourglass[i];
+            [q[0] - k * g[0], q[1] - k * g[1], q[2] - k * g[2], q[3] - k * g[3]]
+        }
+    }
+
+    /// Stage 1: ∇u, polar rotation, b, a and stress of every element for displacements `u`
+    /// (`x`: reference positions); returns the stored energy Σ A_i l ψ(ε_i).
     ///
     /// Cell gradient, in two passes: G_i of every element, then
     /// H_i = Σ_j (u_j − u_i + G_j (m_ij − X_j)) ⊗ L_ij n_ij / (2 A_i) + G_i C_i, which is
     /// (1/A_i) ∮ u ⊗ n ds with u on a shared face the mean of both elements' linear
     /// reconstructions at its midpoint, and on the rest of the cell boundary (surface, cracks) the
     /// element's own; C_i makes it exact for linear fields whatever the cell.
-    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), corotational: bool, work: &mut Work) -> f64 {
+    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], corotational: bool, work: &mut Work) -> f64 {
         let stars = &self.stars;
         let angle = self.params.force == ForceForm::Paper;
         let cell = self.params.gradient == Gradient::Cell;
+        // With the cell gradient the conservative M_i needs the neighbours' stress: stage 2a.
+        let direct = !cell && self.params.force == ForceForm::Conservative;
         if cell {
-            work.corrected.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
+            work.star.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
                 for (k, g) in out.iter_mut().enumerate() {
                     let i = chunk * CHUNK + k;
-                    *g = if self.active(i) { self.star_gradient(i, u) } else { [0.0; 4] };
+                    *g = if self.active(i) { self.star_gradient(i, u, x) } else { [0.0; 4] };
                 }
             });
         }
-        let corrected = &work.corrected;
+        let star = &work.star;
         let parts: Vec<f64> = work
-            .kin
+            .strain
             .par_chunks_mut(CHUNK)
+            .zip(work.piola.par_chunks_mut(CHUNK))
+            .zip(work.pair.par_chunks_mut(CHUNK))
             .zip(work.local.par_chunks_mut(CHUNK))
-            .zip(work.cell.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(chunk, ((kin, out), cell_out))| {
+            .map(|(chunk, (((strain, piola), pair), local))| {
                 let mut energy = 0.0;
-                for (k, ((kn, lo), hc)) in kin.iter_mut().zip(out.iter_mut()).zip(cell_out.iter_mut()).enumerate() {
+                for (k, (((h_out, p_out), m_out), lo)) in strain.iter_mut().zip(piola.iter_mut()).zip(pair.iter_mut()).zip(local.iter_mut()).enumerate() {
                     let i = chunk * CHUNK + k;
                     if !self.active(i) {
-                        *kn = Kinematics::default();
+                        (*h_out, *p_out, *m_out) = ([0.0; 4], [0.0; 4], [0.0; 4]);
                         *lo = Local { rotation: [1.0, 0.0], b: 0.0, a: 0.0 };
-                        *hc = [0.0; 4];
                         continue;
                     }
                     let (g, h) = if cell {
-                        let ui = u(i);
-                        let g = corrected[i];
-                        let mut h = mat_mul(&g, &stars.c[i], false);
-                        for s in stars.slots(i) {
-                            let j = stars.neighbour[s] as usize;
-                            let v = add(sub(u(j), ui), mat_vec(&corrected[j], stars.rho[s]));
-                            h = add_outer(h, v, stars.w[s]);
-                        }
-                        (g, h)
+                        let g = star[i];
+                        (g, self.cell_gradient(i, &g, star, u, x))
                     } else {
-                        let g = self.star_gradient(i, u);
+                        let g = self.star_gradient(i, u, x);
                         (g, g)
                     };
-                    let (kinematics, st) = self.constitutive(i, h, corotational, angle);
-                    *kn = Kinematics { grad: g, piola: kinematics.piola };
-                    *hc = h;
-                    *lo = Local { rotation: st.rotation, b: st.b, a: st.a };
+                    let (p, st) = self.constitutive(i, h, corotational, angle);
+                    *h_out = h;
+                    if cell {
+                        *p_out = p;
+                    }
+                    if angle {
+                        *lo = Local { rotation: st.rotation, b: st.b, a: st.a };
+                    }
+                    if direct {
+                        *m_out = self.pair_matrix(i, scale4(mat_mul_symmetric(&p, &stars.inverse[i]), self.weight[i]), &g);
+                    } else if !cell || angle {
+                        *m_out = self.pair_matrix(i, [0.0; 4], &g);
+                    }
                     energy += st.energy;
                 }
                 energy
@@ -399,30 +443,41 @@ impl ElasticWave {
 
     /// Stage 2: add the forces of the strain state to `out`; returns the hourglass energy.
     ///
+    /// Every pair force is (M_i + M_j) d_ij + (k_i + k_j)(u_j − u_i), with φ_ij on the stress part
+    /// of M for the paper gradient, plus the paper form's or the cell gradient's own terms.
+    /// Conservative form, star gradient: f_i = Σ_j (A_i l P_i g_ij − A_j l P_j g_ji), so
+    /// M_i = A_i l P_i B_i − k_i G_i (hourglass: k_i e_ij + k_j e_ji, e_ij = u_j − u_i − G_i d_ij).
+    ///
     /// Conservative form, cell gradient: with Π_i = A_i l P_i,
     /// T_i = ∂W/∂G_i = Π_i C_iᵀ − A_i l Σ_j (P_j L_ij n_ij / (2 A_i)) ⊗ (m_ij − X_i) (stage 2a), and
     /// f_i = Σ_j [½ l L_ij (P_i + P_j) n_ij + T_i g_ij − T_j g_ji]: the mean traction on each face
-    /// plus the reaction through the corrected gradients. A uniform P on a closed cell with
-    /// Σ L (m − X) ⊗ n = A I gives T = 0 and Σ L n = 0: no force.
-    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), work: &mut Work, out: &mut [Vec2]) -> f64 {
+    /// plus the reaction through the corrected gradients, so M_i = T_i B_i − k_i G_i. A uniform P
+    /// on a closed cell with Σ L (m − X) ⊗ n = A I gives T = 0 and Σ L n = 0: no force.
+    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], work: &mut Work, out: &mut [Vec2]) -> f64 {
         let stars = &self.stars;
         let (form, alpha) = (self.params.force, self.params.hourglass);
-        let cell = self.params.gradient == Gradient::Cell && form == ForceForm::Conservative;
-        let kin = &work.kin;
-        if cell {
-            work.adjoint.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
-                for (k, t) in out.iter_mut().enumerate() {
+        let cell = self.params.gradient == Gradient::Cell;
+        let traction = cell && form == ForceForm::Conservative;
+        if traction {
+            let (piola, star) = (&work.piola, &work.star);
+            work.pair.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
+                for (k, m) in out.iter_mut().enumerate() {
                     let i = chunk * CHUNK + k;
-                    let mut acc = mat_mul(&kin[i].piola, &stars.c[i], true);
+                    let xi = x[i];
+                    let mut t = scale4(mat_mul(&piola[i], &stars.c[i], true), self.weight[i]);
                     for s in stars.slots(i) {
-                        let pw = mat_vec(&kin[stars.neighbour[s] as usize].piola, stars.w[s]);
-                        acc = add_outer(acc, [-pw[0], -pw[1]], stars.r[s]);
+                        let j = stars.neighbour[s] as usize;
+                        let face = stars.face[s];
+                        let pd = scale(mat_vec(&piola[j], sub(x[j], xi)), -face.sigma);
+                        t = add_outer(t, pd, face.r);
                     }
-                    *t = acc.map(|v| v * self.weight[i]);
+                    *m = self.pair_matrix(i, mat_mul_symmetric(&t, &stars.inverse[i]), &star[i]);
                 }
             });
         }
-        let (local, adjoint) = (&work.local, &work.adjoint);
+        let (local, pair, piola) = (&work.local, &work.pair, &work.piola);
+        let star = if cell { &work.star } else { &work.strain };
+        let k_hourglass = &stars.k_hourglass;
         let parts: Vec<f64> = out
             .par_chunks_mut(CHUNK)
             .enumerate()
@@ -430,40 +485,33 @@ impl ElasticWave {
                 let mut hourglass = 0.0;
                 for (k, f) in out.iter_mut().enumerate() {
                     let i = chunk * CHUNK + k;
-                    let (si, ki) = (&local[i], &kin[i]);
-                    let (wi, ui) = (self.weight[i], u(i));
+                    let (mi, gi, hi) = (pair[i], star[i], k_hourglass[i]);
+                    let pi = if traction { piola[i] } else { [0.0; 4] };
+                    let (wi, ui, xi) = (self.weight[i], u(i), x[i]);
                     let mut fi = [0.0; 2];
                     for s in stars.slots(i) {
                         let j = stars.neighbour[s] as usize;
-                        let kj = &kin[j];
-                        let g = stars.g[s];
-                        match form {
-                            ForceForm::Conservative if cell => {
-                                let p = [ki.piola[0] + kj.piola[0], ki.piola[1] + kj.piola[1], ki.piola[2] + kj.piola[2], ki.piola[3] + kj.piola[3]];
-                                let traction = scale(mat_vec(&p, stars.w[s]), wi);
-                                let reaction = sub(mat_vec(&adjoint[i], g), mat_vec(&adjoint[j], stars.g_reverse[s]));
-                                fi = add(fi, add(traction, reaction));
-                            }
-                            ForceForm::Conservative => {
-                                let gj = stars.g_reverse[s];
-                                let (pi, pj) = (mat_vec(&ki.piola, g), mat_vec(&kj.piola, gj));
-                                fi = add(fi, sub(scale(pi, wi), scale(pj, self.weight[j])));
-                            }
-                            ForceForm::Paper => {
-                                let (sj, [c, sn]) = (&local[j], si.rotation);
-                                let gr = [c * g[0] - sn * g[1], sn * g[0] + c * g[1]];
-                                let p = self.paper_modulus[i] * (sj.b - si.b);
-                                let q = 2.0 * self.mu[i] * (sj.a - si.a);
-                                fi = add(fi, scale(add(scale(gr, p), scale(perp(gr), q)), wi));
-                            }
+                        let (d, du, hj) = (sub(x[j], xi), sub(u(j), ui), k_hourglass[j]);
+                        let mut m = add4(mi, pair[j]);
+                        if stars.scaled {
+                            m = add4(scale4(m, stars.phi(d)), add4(scale4(gi, -hi), scale4(star[j], -hj)));
+                        }
+                        if traction {
+                            m = add4(m, scale4(add4(pi, piola[j]), stars.face[s].sigma));
+                        }
+                        fi = add(fi, add(mat_vec(&m, d), scale(du, hi + hj)));
+                        if form == ForceForm::Paper {
+                            let g = stars.weight(i, d);
+                            let (si, sj) = (&local[i], &local[j]);
+                            let [c, sn] = si.rotation;
+                            let gr = [c * g[0] - sn * g[1], sn * g[0] + c * g[1]];
+                            let p = self.paper_modulus[i] * (sj.b - si.b);
+                            let q = 2.0 * self.mu[i] * (sj.a - si.a);
+                            fi = add(fi, scale(add(scale(gr, p), scale(perp(gr), q)), wi));
                         }
                         if alpha > 0.0 {
-                            let (d, du) = (stars.d[s], sub(u(j), ui));
-                            let ei = sub(du, mat_vec(&ki.grad, d));
-                            let ej = sub(du, mat_vec(&kj.grad, d));
-                            let (hi, hj) = (stars.k_hourglass[i], stars.k_hourglass[j]);
-                            fi = add(fi, add(scale(ei, hi), scale(ej, hj)));
-                            hourglass += 0.5 * hi * (ei[0] * ei[0] + ei[1] * ei[1]);
+                            let e = sub(du, mat_vec(&gi, d));
+                            hourglass += 0.5 * hi * (e[0] * e[0] + e[1] * e[1]);
                         }
                     }
                     *f = add(*f, fi);
@@ -484,8 +532,8 @@ impl Interaction for ElasticWave {
         let e = &model.elements;
         let u = |i: usize| sub(e.position[i], e.reference[i]);
         let mut work = std::mem::take(&mut self.work);
-        let stored = self.strain_stage(&u, self.params.corotational, &mut work);
-        let hourglass = self.force_stage(&u, &mut work, &mut out.translation);
+        let stored = self.strain_stage(&u, &e.reference, self.params.corotational, &mut work);
+        let hourglass = self.force_stage(&u, &e.reference, &mut work, &mut out.translation);
         self.elastic = stored + hourglass;
         self.work = work;
     }
@@ -496,16 +544,16 @@ impl Interaction for ElasticWave {
 
     /// The small-strain operator applied to v: exact at the reference state (the conservative
     /// form is linear in u there); about a deformed state it leaves out the geometric stiffness.
-    fn add_stiffness_product(&self, _model: &Model, v: &Dofs, y: &mut Dofs) {
+    fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {
         let n = self.weight.len();
         let mut scratch = self.product_scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         let (work, f) = &mut *scratch;
-        work.resize(n, self.params.gradient == Gradient::Cell);
+        work.resize(n);
         f.clear();
         f.resize(n, [0.0; 2]);
-        let u = |i: usize| v.translation[i];
-        self.strain_stage(&u, false, work);
-        self.force_stage(&u, work, f);
+        let (u, x) = (|i: usize| v.translation[i], &model.elements.reference);
+        self.strain_stage(&u, x, false, work);
+        self.force_stage(&u, x, work, f);
         for (yi, fi) in y.translation.iter_mut().zip(f.iter()) {
             *yi = sub(*yi, *fi);
         }
@@ -513,10 +561,12 @@ impl Interaction for ElasticWave {
 
     /// ½ max_i A_i l (λ_i+2μ_i) Σ_j |g_ij|²: about half the diagonal stiffness, so it never
     /// shortens the step below what the power iteration gives.
-    fn max_pair_stiffness(&self, _model: &Model) -> f64 {
+    fn max_pair_stiffness(&self, model: &Model) -> f64 {
+        let x = &model.elements.reference;
         (0..self.weight.len())
             .map(|i| {
-                let g2: f64 = self.stars.slots(i).map(|s| self.stars.g[s][0].powi(2) + self.stars.g[s][1].powi(2)).sum();
+                let g = |s: usize| self.stars.weight(i, sub(x[self.stars.neighbour[s] as usize], x[i]));
+                let g2: f64 = self.stars.slots(i).map(|s| g(s)[0].powi(2) + g(s)[1].powi(2)).sum();
                 0.5 * self.weight[i] * (self.lambda[i] + 2.0 * self.mu[i]) * g2
             })
             .fold(0.0, f64::max)
@@ -540,7 +590,7 @@ impl Interaction for ElasticWave {
                     let (si, sj) = (self.strength[i], self.strength[j]);
                     let tensile = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
                     let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
-                    let reference = stars.d[s];
+                    let reference = sub(e.reference[j], e.reference[i]);
                     let length = norm(reference);
                     // The mean rotation of the two elements takes the rigid part out of the slip.
                     let [c, sn] = add(state[i].rotation, state[j].rotation);
