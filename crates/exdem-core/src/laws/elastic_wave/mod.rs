@@ -405,23 +405,26 @@ impl ElasticWave {
             .zip(work.local.par_chunks_mut(CHUNK))
             .enumerate()
             .map(|(chunk, (((strain, piola), pair), local))| {
+                // The link sweep first, then the pointwise constitutive update: its short loop
+                // body lets many elements' square roots and divisions overlap.
+                for (k, h_out) in strain.iter_mut().enumerate() {
+                    let i = chunk * CHUNK + k;
+                    *h_out = match (self.active(i), cell) {
+                        (false, _) => [0.0; 4],
+                        (true, true) => self.cell_gradient(i, &star[i], star, u, x),
+                        (true, false) => self.star_gradient(i, u, x),
+                    };
+                }
                 let mut energy = 0.0;
-                for (k, (((h_out, p_out), m_out), lo)) in strain.iter_mut().zip(piola.iter_mut()).zip(pair.iter_mut()).zip(local.iter_mut()).enumerate() {
+                for (k, (((h, p_out), m_out), lo)) in strain.iter().zip(piola.iter_mut()).zip(pair.iter_mut()).zip(local.iter_mut()).enumerate() {
                     let i = chunk * CHUNK + k;
                     if !self.active(i) {
-                        (*h_out, *p_out, *m_out) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+                        (*p_out, *m_out) = ([0.0; 4], [0.0; 4]);
                         *lo = Local { rotation: [1.0, 0.0], b: 0.0, a: 0.0 };
                         continue;
                     }
-                    let (g, h) = if cell {
-                        let g = star[i];
-                        (g, self.cell_gradient(i, &g, star, u, x))
-                    } else {
-                        let g = self.star_gradient(i, u, x);
-                        (g, g)
-                    };
-                    let (p, st) = self.constitutive(i, h, corotational, angle);
-                    *h_out = h;
+                    let g = if cell { &star[i] } else { h };
+                    let (p, st) = self.constitutive(i, *h, corotational, angle);
                     if cell {
                         *p_out = p;
                     }
@@ -429,9 +432,9 @@ impl ElasticWave {
                         *lo = Local { rotation: st.rotation, b: st.b, a: st.a };
                     }
                     if direct {
-                        *m_out = self.pair_matrix(i, scale4(mat_mul_symmetric(&p, &stars.inverse[i]), self.weight[i]), &g);
+                        *m_out = self.pair_matrix(i, scale4(mat_mul_symmetric(&p, &stars.inverse[i]), self.weight[i]), g);
                     } else if !cell || angle {
-                        *m_out = self.pair_matrix(i, [0.0; 4], &g);
+                        *m_out = self.pair_matrix(i, [0.0; 4], g);
                     }
                     energy += st.energy;
                 }
@@ -488,7 +491,7 @@ impl ElasticWave {
                     let (mi, gi, hi) = (pair[i], star[i], k_hourglass[i]);
                     let pi = if traction { piola[i] } else { [0.0; 4] };
                     let (wi, ui, xi) = (self.weight[i], u(i), x[i]);
-                    let mut fi = [0.0; 2];
+                    let (mut fi, mut nonaffine) = ([0.0; 2], 0.0);
                     for s in stars.slots(i) {
                         let j = stars.neighbour[s] as usize;
                         let (d, du, hj) = (sub(x[j], xi), sub(u(j), ui), k_hourglass[j]);
@@ -511,9 +514,11 @@ impl ElasticWave {
                         }
                         if alpha > 0.0 {
                             let e = sub(du, mat_vec(&gi, d));
-                            hourglass += 0.5 * hi * (e[0] * e[0] + e[1] * e[1]);
+                            nonaffine += e[0] * e[0] + e[1] * e[1];
                         }
                     }
+                    // One add per element into the chunk's sum keeps its dependency chain short.
+                    hourglass += 0.5 * hi * nonaffine;
                     *f = add(*f, fi);
                 }
                 hourglass
