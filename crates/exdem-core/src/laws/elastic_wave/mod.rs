@@ -338,11 +338,13 @@ impl ElasticWave {
     fn star_gradient(&self, i: usize, u: &impl Fn(usize) -> Vec2, x: &[Vec2]) -> [f64; 4] {
         let stars = &self.stars;
         let (ui, xi) = (u(i), x[i]);
-        let sum = stars.slots(i).fold([0.0; 4], |h, s| {
+        // A loop, not a fold: the fold was left out of line and returned its sum through memory.
+        let mut sum = [0.0; 4];
+        for s in stars.slots(i) {
             let j = stars.neighbour[s] as usize;
             let d = sub(x[j], xi);
-            add_outer(h, scale(sub(u(j), ui), stars.phi(d)), d)
-        });
+            sum = add_outer(sum, scale(sub(u(j), ui), stars.phi(d)), d);
+        }
         mat_mul_symmetric(&sum, &stars.inverse[i])
     }
 
