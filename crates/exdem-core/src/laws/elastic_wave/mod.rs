@@ -460,7 +460,7 @@ impl ElasticWave {
     /// on a closed cell with Σ L (m − X) ⊗ n = A I gives T = 0 and Σ L n = 0: no force.
     fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], work: &mut Work, out: &mut [Vec2]) -> f64 {
         let stars = &self.stars;
-        let (form, alpha) = (self.params.force, self.params.hourglass);
+        let form = self.params.force;
         let cell = self.params.gradient == Gradient::Cell;
         let traction = cell && form == ForceForm::Conservative;
         if traction {
@@ -480,53 +480,71 @@ impl ElasticWave {
                 }
             });
         }
-        let (local, pair, piola) = (&work.local, &work.pair, &work.piola);
         let star = if cell { &work.star } else { &work.strain };
-        let k_hourglass = &stars.k_hourglass;
+        let paper = form == ForceForm::Paper;
         let parts: Vec<f64> = out
             .par_chunks_mut(CHUNK)
             .enumerate()
             .map(|(chunk, out)| {
-                let mut hourglass = 0.0;
-                for (k, f) in out.iter_mut().enumerate() {
-                    let i = chunk * CHUNK + k;
-                    let (mi, gi, hi) = (pair[i], star[i], k_hourglass[i]);
-                    let pi = if traction { piola[i] } else { [0.0; 4] };
-                    let (wi, ui, xi) = (self.weight[i], u(i), x[i]);
-                    let (mut fi, mut nonaffine) = ([0.0; 2], 0.0);
-                    for s in stars.slots(i) {
-                        let j = stars.neighbour[s] as usize;
-                        let (d, du, hj) = (sub(x[j], xi), sub(u(j), ui), k_hourglass[j]);
-                        let mut m = add4(mi, pair[j]);
-                        if stars.scaled {
-                            m = add4(scale4(m, stars.phi(d)), add4(scale4(gi, -hi), scale4(star[j], -hj)));
-                        }
-                        if traction {
-                            m = add4(m, scale4(add4(pi, piola[j]), stars.face[s].sigma));
-                        }
-                        fi = add(fi, add(mat_vec(&m, d), scale(du, hi + hj)));
-                        if form == ForceForm::Paper {
-                            let g = stars.weight(i, d);
-                            let (si, sj) = (&local[i], &local[j]);
-                            let [c, sn] = si.rotation;
-                            let gr = [c * g[0] - sn * g[1], sn * g[0] + c * g[1]];
-                            let p = self.paper_modulus[i] * (sj.b - si.b);
-                            let q = 2.0 * self.mu[i] * (sj.a - si.a);
-                            fi = add(fi, scale(add(scale(gr, p), scale(perp(gr), q)), wi));
-                        }
-                        if alpha > 0.0 {
-                            let e = sub(du, mat_vec(&gi, d));
-                            nonaffine += e[0] * e[0] + e[1] * e[1];
-                        }
-                    }
-                    // One add per element into the chunk's sum keeps its dependency chain short.
-                    hourglass += 0.5 * hi * nonaffine;
-                    *f = add(*f, fi);
+                let first = chunk * CHUNK;
+                // Traction comes with the cell gradient, which is unscaled, in the conservative form.
+                match (traction, stars.scaled, paper) {
+                    (true, ..) => self.force_chunk::<true, false, false>(first, out, u, x, work, star),
+                    (false, false, false) => self.force_chunk::<false, false, false>(first, out, u, x, work, star),
+                    (false, false, true) => self.force_chunk::<false, false, true>(first, out, u, x, work, star),
+                    (false, true, false) => self.force_chunk::<false, true, false>(first, out, u, x, work, star),
+                    (false, true, true) => self.force_chunk::<false, true, true>(first, out, u, x, work, star),
                 }
-                hourglass
             })
             .collect();
         parts.iter().sum()
+    }
+
+    /// Stage 2 on the elements of one chunk from element `first` (`star`: the G_i of the
+    /// hourglass); the variant is in constants so that its link loop carries no tests. Returns the
+    /// chunk's hourglass energy.
+    #[inline(always)]
+    fn force_chunk<const TRACTION: bool, const SCALED: bool, const PAPER: bool>(&self, first: usize, out: &mut [Vec2], u: &impl Fn(usize) -> Vec2, x: &[Vec2], work: &Work, star: &[[f64; 4]]) -> f64 {
+        let stars = &self.stars;
+        let (local, pair, piola, k_hourglass) = (&work.local, &work.pair, &work.piola, &stars.k_hourglass);
+        let alpha = self.params.hourglass;
+        let mut hourglass = 0.0;
+        for (k, f) in out.iter_mut().enumerate() {
+            let i = first + k;
+            let (mi, gi, hi) = (pair[i], star[i], k_hourglass[i]);
+            let pi = if TRACTION { piola[i] } else { [0.0; 4] };
+            let (wi, ui, xi) = (self.weight[i], u(i), x[i]);
+            let (mut fi, mut nonaffine) = ([0.0; 2], 0.0);
+            for s in stars.slots(i) {
+                let j = stars.neighbour[s] as usize;
+                let (d, du, hj) = (sub(x[j], xi), sub(u(j), ui), k_hourglass[j]);
+                let mut m = add4(mi, pair[j]);
+                if SCALED {
+                    m = add4(scale4(m, stars.phi(d)), add4(scale4(gi, -hi), scale4(star[j], -hj)));
+                }
+                if TRACTION {
+                    m = add4(m, scale4(add4(pi, piola[j]), stars.face[s].sigma));
+                }
+                fi = add(fi, add(mat_vec(&m, d), scale(du, hi + hj)));
+                if PAPER {
+                    let g = stars.weight(i, d);
+                    let (si, sj) = (&local[i], &local[j]);
+                    let [c, sn] = si.rotation;
+                    let gr = [c * g[0] - sn * g[1], sn * g[0] + c * g[1]];
+                    let p = self.paper_modulus[i] * (sj.b - si.b);
+                    let q = 2.0 * self.mu[i] * (sj.a - si.a);
+                    fi = add(fi, scale(add(scale(gr, p), scale(perp(gr), q)), wi));
+                }
+                if alpha > 0.0 {
+                    let e = sub(du, mat_vec(&gi, d));
+                    nonaffine += e[0] * e[0] + e[1] * e[1];
+                }
+            }
+            // One add per element into the chunk's sum keeps its dependency chain short.
+            hourglass += 0.5 * hi * nonaffine;
+            *f = add(*f, fi);
+        }
+        hourglass
     }
 }
 
