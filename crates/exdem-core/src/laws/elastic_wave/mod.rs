@@ -336,6 +336,13 @@ impl ElasticWave {
     /// stage 1 (`x`: reference positions).
     #[inline(always)]
     fn star_gradient(&self, i: usize, u: &impl Fn(usize) -> Vec2, x: &[Vec2]) -> [f64; 4] {
+        let sum = if self.stars.scaled { self.star_sum::<true>(i, u, x) } else { self.star_sum::<false>(i, u, x) };
+        mat_mul_symmetric(&sum, &self.stars.inverse[i])
+    }
+
+    /// Σ_j φ_ij (u_j − u_i) ⊗ d_ij; `SCALED` a constant so that the link loop carries no test.
+    #[inline(always)]
+    fn star_sum<const SCALED: bool>(&self, i: usize, u: &impl Fn(usize) -> Vec2, x: &[Vec2]) -> [f64; 4] {
         let stars = &self.stars;
         let (ui, xi) = (u(i), x[i]);
         // A loop, not a fold: the fold was left out of line and returned its sum through memory.
@@ -343,9 +350,10 @@ impl ElasticWave {
         for s in stars.slots(i) {
             let j = stars.neighbour[s] as usize;
             let d = sub(x[j], xi);
-            sum = add_outer(sum, scale(sub(u(j), ui), stars.phi(d)), d);
+            let du = sub(u(j), ui);
+            sum = add_outer(sum, if SCALED { scale(du, stars.phi(d)) } else { du }, d);
         }
-        mat_mul_symmetric(&sum, &stars.inverse[i])
+        sum
     }
 
     /// H_i = G_i C_i + (1/(A_i l)) Σ_j σ_ij (u_j − u_i + G_j (m_ij − X_j)) ⊗ d_ij, the cell
