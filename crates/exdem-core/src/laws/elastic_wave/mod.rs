@@ -162,8 +162,8 @@ pub struct ElasticWave {
     product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
 }
 
-/// The per-element state of one force evaluation. Each pass writes only what a later pass or
-/// the output reads, so the link sweeps stream few bytes.
+/// The per-element state of one force evaluation. Every array has one entry per element; each
+/// pass writes only what a later pass or the output reads, so the link sweeps stream few bytes.
 #[derive(Default)]
 struct Work {
     /// The gradient H_i the stress comes from (the star gradient, or the cell gradient).
