@@ -464,8 +464,9 @@ impl ElasticWave {
     /// Conservative form, cell gradient: with Π_i = A_i l P_i,
     /// T_i = ∂W/∂G_i = Π_i C_iᵀ − A_i l Σ_j (P_j L_ij n_ij / (2 A_i)) ⊗ (m_ij − X_i) (stage 2a), and
     /// f_i = Σ_j [½ l L_ij (P_i + P_j) n_ij + T_i g_ij − T_j g_ji]: the mean traction on each face
-    /// plus the reaction through the corrected gradients, so M_i = T_i B_i − k_i G_i. A uniform P
-    /// on a closed cell with Σ L (m − X) ⊗ n = A I gives T = 0 and Σ L n = 0: no force.
+    /// plus the reaction through the corrected gradients, so M_i = T_i B_i − k_i G_i; stage 2a, which
+    /// forms every P_j d_ij, adds the face tractions too. A uniform P on a closed cell with
+    /// Σ L (m − X) ⊗ n = A I gives T = 0 and Σ L n = 0: no force.
     fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], work: &mut Work, out: &mut [Vec2]) -> f64 {
         let stars = &self.stars;
         let form = self.params.force;
@@ -473,18 +474,23 @@ impl ElasticWave {
         let traction = cell && form == ForceForm::Conservative;
         if traction {
             let (piola, star) = (&work.piola, &work.star);
-            work.pair.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
-                for (k, m) in out.iter_mut().enumerate() {
+            work.pair.par_chunks_mut(CHUNK).zip(out.par_chunks_mut(CHUNK)).enumerate().for_each(|(chunk, (pair, out))| {
+                for (k, (m, f)) in pair.iter_mut().zip(out.iter_mut()).enumerate() {
                     let i = chunk * CHUNK + k;
-                    let xi = x[i];
-                    let mut t = scale4(mat_mul(&piola[i], &stars.c[i], true), self.weight[i]);
+                    let (xi, pi) = (x[i], piola[i]);
+                    let mut t = scale4(mat_mul(&pi, &stars.c[i], true), self.weight[i]);
+                    // The face tractions σ_ij (P_i + P_j) d_ij, summed here where P_j d_ij is at hand.
+                    let (mut faces, mut neighbours) = ([0.0; 2], [0.0; 2]);
                     for s in stars.slots(i) {
                         let j = stars.neighbour[s] as usize;
-                        let face = stars.face[s];
-                        let pd = scale(mat_vec(&piola[j], sub(x[j], xi)), -face.sigma);
-                        t = add_outer(t, pd, face.r);
+                        let (d, face) = (sub(x[j], xi), stars.face[s]);
+                        let pd = scale(mat_vec(&piola[j], d), face.sigma);
+                        t = add_outer(t, [-pd[0], -pd[1]], face.r);
+                        faces = add(faces, scale(d, face.sigma));
+                        neighbours = add(neighbours, pd);
                     }
                     *m = self.pair_matrix(i, mat_mul_symmetric(&t, &stars.inverse[i]), &star[i]);
+                    *f = add(*f, add(mat_vec(&pi, faces), neighbours));
                 }
             });
         }
@@ -495,13 +501,11 @@ impl ElasticWave {
             .enumerate()
             .map(|(chunk, out)| {
                 let first = chunk * CHUNK;
-                // Traction comes with the cell gradient, which is unscaled, in the conservative form.
-                match (traction, stars.scaled, paper) {
-                    (true, ..) => self.force_chunk::<true, false, false>(first, out, u, x, work, star),
-                    (false, false, false) => self.force_chunk::<false, false, false>(first, out, u, x, work, star),
-                    (false, false, true) => self.force_chunk::<false, false, true>(first, out, u, x, work, star),
-                    (false, true, false) => self.force_chunk::<false, true, false>(first, out, u, x, work, star),
-                    (false, true, true) => self.force_chunk::<false, true, true>(first, out, u, x, work, star),
+                match (stars.scaled, paper) {
+                    (false, false) => self.force_chunk::<false, false>(first, out, u, x, work, star),
+                    (false, true) => self.force_chunk::<false, true>(first, out, u, x, work, star),
+                    (true, false) => self.force_chunk::<true, false>(first, out, u, x, work, star),
+                    (true, true) => self.force_chunk::<true, true>(first, out, u, x, work, star),
                 }
             })
             .collect();
@@ -512,15 +516,14 @@ impl ElasticWave {
     /// hourglass); the variant is in constants so that its link loop carries no tests. Returns the
     /// chunk's hourglass energy.
     #[inline(always)]
-    fn force_chunk<const TRACTION: bool, const SCALED: bool, const PAPER: bool>(&self, first: usize, out: &mut [Vec2], u: &impl Fn(usize) -> Vec2, x: &[Vec2], work: &Work, star: &[[f64; 4]]) -> f64 {
+    fn force_chunk<const SCALED: bool, const PAPER: bool>(&self, first: usize, out: &mut [Vec2], u: &impl Fn(usize) -> Vec2, x: &[Vec2], work: &Work, star: &[[f64; 4]]) -> f64 {
         let stars = &self.stars;
-        let (local, pair, piola, k_hourglass) = (&work.local, &work.pair, &work.piola, &stars.k_hourglass);
+        let (local, pair, k_hourglass) = (&work.local, &work.pair, &stars.k_hourglass);
         let alpha = self.params.hourglass;
         let mut hourglass = 0.0;
         for (k, f) in out.iter_mut().enumerate() {
             let i = first + k;
             let (mi, gi, hi) = (pair[i], star[i], k_hourglass[i]);
-            let pi = if TRACTION { piola[i] } else { [0.0; 4] };
             let (wi, ui, xi) = (self.weight[i], u(i), x[i]);
             let (mut fi, mut nonaffine) = ([0.0; 2], 0.0);
             for s in stars.slots(i) {
@@ -529,9 +532,6 @@ impl ElasticWave {
                 let mut m = add4(mi, pair[j]);
                 if SCALED {
                     m = add4(scale4(m, stars.phi(d)), add4(scale4(gi, -hi), scale4(star[j], -hj)));
-                }
-                if TRACTION {
-                    m = add4(m, scale4(add4(pi, piola[j]), stars.face[s].sigma));
                 }
                 fi = add(fi, add(mat_vec(&m, d), scale(du, hi + hj)));
                 if PAPER {
