@@ -347,8 +347,8 @@ impl ElasticWave {
         let (ui, xi) = (u(i), x[i]);
         // A loop, not a fold: the fold was left out of line and returned its sum through memory.
         let mut sum = [0.0; 4];
-        for s in stars.slots(i) {
-            let j = stars.neighbour[s] as usize;
+        for &j in &stars.neighbour[stars.slots(i)] {
+            let j = j as usize;
             let d = sub(x[j], xi);
             let du = sub(u(j), ui);
             sum = add_outer(sum, if SCALED { scale(du, stars.phi(d)) } else { du }, d);
@@ -363,9 +363,9 @@ impl ElasticWave {
         let stars = &self.stars;
         let (ui, xi) = (u(i), x[i]);
         let mut sum = [0.0; 4];
-        for s in stars.slots(i) {
-            let j = stars.neighbour[s] as usize;
-            let (d, face) = (sub(x[j], xi), stars.face[s]);
+        for (&j, face) in stars.neighbour[stars.slots(i)].iter().zip(&stars.face[stars.slots(i)]) {
+            let j = j as usize;
+            let d = sub(x[j], xi);
             let v = add(sub(u(j), ui), mat_vec(&star[j], sub(face.r, d)));
             sum = add_outer(sum, scale(v, face.sigma), d);
         }
@@ -406,7 +406,9 @@ impl ElasticWave {
                 }
             });
         }
-        let star = &work.star;
+        // Per-element slices cut to n, so that one test of a neighbour index serves them all.
+        let n = self.weight.len();
+        let (x, star) = (&x[..n], &work.star[..n]);
         let parts: Vec<f64> = work
             .strain
             .par_chunks_mut(CHUNK)
@@ -472,8 +474,10 @@ impl ElasticWave {
         let form = self.params.force;
         let cell = self.params.gradient == Gradient::Cell;
         let traction = cell && form == ForceForm::Conservative;
+        let n = self.weight.len();
+        let x = &x[..n];
         if traction {
-            let (piola, star) = (&work.piola, &work.star);
+            let (piola, star) = (&work.piola[..n], &work.star[..n]);
             work.pair.par_chunks_mut(CHUNK).zip(out.par_chunks_mut(CHUNK)).enumerate().for_each(|(chunk, (pair, out))| {
                 for (k, (m, f)) in pair.iter_mut().zip(out.iter_mut()).enumerate() {
                     let i = chunk * CHUNK + k;
@@ -481,9 +485,9 @@ impl ElasticWave {
                     let mut t = scale4(mat_mul(&pi, &stars.c[i], true), self.weight[i]);
                     // The face tractions σ_ij (P_i + P_j) d_ij, summed here where P_j d_ij is at hand.
                     let (mut faces, mut neighbours) = ([0.0; 2], [0.0; 2]);
-                    for s in stars.slots(i) {
-                        let j = stars.neighbour[s] as usize;
-                        let (d, face) = (sub(x[j], xi), stars.face[s]);
+                    for (&j, face) in stars.neighbour[stars.slots(i)].iter().zip(&stars.face[stars.slots(i)]) {
+                        let j = j as usize;
+                        let d = sub(x[j], xi);
                         let pd = scale(mat_vec(&piola[j], d), face.sigma);
                         t = add_outer(t, [-pd[0], -pd[1]], face.r);
                         faces = add(faces, scale(d, face.sigma));
@@ -494,7 +498,7 @@ impl ElasticWave {
                 }
             });
         }
-        let star = if cell { &work.star } else { &work.strain };
+        let star = if cell { &work.star[..n] } else { &work.strain[..n] };
         let paper = form == ForceForm::Paper;
         let parts: Vec<f64> = out
             .par_chunks_mut(CHUNK)
@@ -518,7 +522,8 @@ impl ElasticWave {
     #[inline(always)]
     fn force_chunk<const SCALED: bool, const PAPER: bool>(&self, first: usize, out: &mut [Vec2], u: &impl Fn(usize) -> Vec2, x: &[Vec2], work: &Work, star: &[[f64; 4]]) -> f64 {
         let stars = &self.stars;
-        let (local, pair, k_hourglass) = (&work.local, &work.pair, &stars.k_hourglass);
+        let n = x.len();
+        let (local, pair, k_hourglass) = (&work.local[..n], &work.pair[..n], &stars.k_hourglass[..n]);
         let alpha = self.params.hourglass;
         let mut hourglass = 0.0;
         for (k, f) in out.iter_mut().enumerate() {
@@ -526,8 +531,8 @@ impl ElasticWave {
             let (mi, gi, hi) = (pair[i], star[i], k_hourglass[i]);
             let (wi, ui, xi) = (self.weight[i], u(i), x[i]);
             let (mut fi, mut nonaffine) = ([0.0; 2], 0.0);
-            for s in stars.slots(i) {
-                let j = stars.neighbour[s] as usize;
+            for &j in &stars.neighbour[stars.slots(i)] {
+                let j = j as usize;
                 let (d, du, hj) = (sub(x[j], xi), sub(u(j), ui), k_hourglass[j]);
                 let mut m = add4(mi, pair[j]);
                 if SCALED {
