@@ -109,7 +109,8 @@ pub enum FailureCriterion {
     /// relative displacement over L0 exceeds c/G.
     Strain,
     /// The mean stress of the two elements, tension on its largest principal stress: a link
-    /// fails when σ₁ exceeds the tensile strength and the link is within 60° of σ₁'s direction,
+    /// fails when σ₁ exceeds the tensile strength, the link is within 60° of σ₁'s direction and
+    /// its face is not in compression,
     /// so a crack normal to σ₁ cuts every face it must (on a hexagonal lattice also the faces at
     /// 30° to it); shear as `Stress`.
     Principal,
@@ -673,8 +674,9 @@ impl Interaction for ElasticWave {
                     let (cohesion, friction) = (si[1].min(sj[1]), si[2].min(sj[2]));
                     let opens = if self.params.criterion == FailureCriterion::Principal {
                         let (centre, radius) = (0.5 * (sig[0] + sig[1]), (0.25 * (sig[0] - sig[1]).powi(2) + sig[2] * sig[2]).sqrt());
-                        // n·σn = centre + radius cos 2θ, θ the angle to σ₁: within 60° when cos 2θ ≥ −½.
-                        centre + radius > tensile && normal - centre >= -0.5 * radius
+                        // n·σn = centre + radius cos 2θ, θ the angle to σ₁: within 60° when cos 2θ ≥ −½;
+                        // a face pressed together does not open in tension.
+                        centre + radius > tensile && normal > 0.0 && normal - centre >= -0.5 * radius
                     } else {
                         normal > tensile
                     };

@@ -112,12 +112,19 @@ fn parallel_forces_are_bit_identical_to_serial() {
 /// A hexagonal block stretched by ε along x: σ_xx = (λ+2μ) ε on every link direction's normal
 /// stress n·σn = (λ+2μ) ε cos²θ + λ ε sin²θ.
 fn stretched_failures(tensile: f64, eps: f64, criterion: FailureCriterion) -> (Model, Vec<LinkFailure>) {
+    strained_failures(tensile, [eps, 0.0], criterion)
+}
+
+/// Links failing under the strain [ε_xx, ε_zz] of a hexagonal block (shear strength out of reach).
+fn strained_failures(tensile: f64, eps: [f64; 2], criterion: FailureCriterion) -> (Model, Vec<LinkFailure>) {
     let mut mat = material(0.25);
     mat.tensile_strength = tensile;
     mat.cohesion = 1e12;
     let mut model = block(mat, Packing::Hexagonal, 0.3, 0.3, 0.03, 0).unwrap();
     for i in 0..model.elements.len() {
-        model.elements.position[i][0] = model.elements.reference[i][0] * (1.0 + eps);
+        for c in 0..2 {
+            model.elements.position[i][c] = model.elements.reference[i][c] * (1.0 + eps[c]);
+        }
     }
     let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage: Breakage::Brittle, criterion, corotational: false, ..Default::default() });
     let mut f = Dofs::zeros(model.elements.len());
@@ -139,6 +146,16 @@ fn links_within_60_degrees_of_the_principal_stress_break_when_it_exceeds_the_str
     assert!(out.iter().all(|f| f.mode == FailureMode::Tension));
     let (_, none) = stretched_failures(1.01 * sigma1, eps, FailureCriterion::Principal);
     assert!(none.is_empty());
+    // Stretched along x and pressed along z: the ±60° faces, σ_xx/4 + 3σ_zz/4 < 0, stay.
+    let strain = [eps, -eps];
+    let sigma1 = (lam + 2.0 * mu) * strain[0] + lam * strain[1];
+    let (model, out) = strained_failures(0.99 * sigma1, strain, FailureCriterion::Principal);
+    assert!(!out.is_empty());
+    for f in &out {
+        let [i, j] = model.links.pairs[f.link];
+        let d = sub(model.elements.reference[j as usize], model.elements.reference[i as usize]);
+        assert!(d[1].abs() < 1e-9, "only the links along the stretch open, got {d:?}");
+    }
 }
 
 #[test]
