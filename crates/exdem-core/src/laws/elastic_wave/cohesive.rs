@@ -12,7 +12,7 @@
 //! nothing, contact does. The force is bounded by F_0, so the steep secant after a tiny opening
 //! cannot make the explicit step unstable; it is left out of the critical-step estimate.
 
-use crate::geom::{norm, scale, sub, Vec2};
+use crate::geom::{add, norm, scale, sub, Vec2};
 use crate::model::LinkState;
 
 use super::super::LineSet;
@@ -62,7 +62,7 @@ impl CohesiveCracks {
             let opening = length - self.rest[k];
             let (cap, critical) = (self.capacity[k], self.critical[k]);
             if opening >= critical {
-                // The area under the envelope: ½ F_0 δ_c = G_f L l.
+                // The area under the envelope: ½ F_0 δ_c (G_f L l for a face that failed at f_t).
                 self.separated += 0.5 * cap * critical;
                 self.remove(k);
                 continue;
@@ -80,8 +80,8 @@ impl CohesiveCracks {
             self.force[k] = f;
             stored += 0.5 * f * opening.max(0.0);
             let pull = scale(d, f / length);
-            out[i] = [out[i][0] + pull[0], out[i][1] + pull[1]];
-            out[j] = [out[j][0] - pull[0], out[j][1] - pull[1]];
+            out[i] = add(out[i], pull);
+            out[j] = sub(out[j], pull);
             k += 1;
         }
         stored
