@@ -165,7 +165,13 @@ pub struct ElasticWave {
     /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
     held: Vec<bool>,
     work: Work,
-    elastic: f64,
+    /// u_i = x_i − X_i of the last force evaluation, and X_i (for the energy).
+    displacement: Vec<Vec2>,
+    reference: Vec<Vec2>,
+    /// The stored energy of the last force evaluation, formed when asked for (see `energy`).
+    elastic: std::sync::OnceLock<f64>,
+    /// The recoverable energy of the cohesive cracks at the last force evaluation.
+    cohesive: f64,
     /// Buffers of the stiffness product, kept so that stiffness-proportional damping, which needs
     /// the product every step, allocates nothing in the step loop.
     product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
@@ -277,7 +283,10 @@ impl ElasticWave {
             paper_modulus,
             held: vec![false; n],
             work,
-            elastic: 0.0,
+            displacement: Vec::new(),
+            reference: e.reference.clone(),
+            elastic: Default::default(),
+            cohesive: 0.0,
             product_scratch: Default::default(),
         }
     }
@@ -400,14 +409,14 @@ impl ElasticWave {
     }
 
     /// Stage 1: ∇u, polar rotation, b, a and stress of every element for displacements `u`
-    /// (`x`: reference positions); returns the stored energy Σ A_i l ψ(ε_i).
+    /// (`x`: reference positions).
     ///
     /// Cell gradient, in two passes: G_i of every element, then
     /// H_i = Σ_j (u_j − u_i + G_j (m_ij − X_j)) ⊗ L_ij n_ij / (2 A_i) + G_i C_i, which is
     /// (1/A_i) ∮ u ⊗ n ds with u on a shared face the mean of both elements' linear
     /// reconstructions at its midpoint, and on the rest of the cell boundary (surface, cracks) the
     /// element's own; C_i makes it exact for linear fields whatever the cell.
-    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], corotational: bool, work: &mut Work) -> f64 {
+    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], corotational: bool, work: &mut Work) {
         let stars = &self.stars;
         let angle = self.params.force == ForceForm::Paper;
         let cell = self.params.gradient == Gradient::Cell;
@@ -424,14 +433,13 @@ impl ElasticWave {
         // Per-element slices cut to n, so that one test of a neighbour index serves them all.
         let n = self.weight.len();
         let (x, star) = (&x[..n], &work.star[..n]);
-        let parts: Vec<f64> = work
-            .strain
+        work.strain
             .par_chunks_mut(CHUNK)
             .zip(work.piola.par_chunks_mut(CHUNK))
             .zip(work.pair.par_chunks_mut(CHUNK))
             .zip(work.local.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(chunk, (((strain, piola), pair), local))| {
+            .for_each(|(chunk, (((strain, piola), pair), local))| {
                 // The link sweep first, then the pointwise constitutive update: its short loop
                 // body lets many elements' square roots and divisions overlap.
                 for (k, h_out) in strain.iter_mut().enumerate() {
@@ -442,7 +450,6 @@ impl ElasticWave {
                         (true, false) => self.star_gradient(i, u, x),
                     };
                 }
-                let mut energy = 0.0;
                 for (k, (((h, p_out), m_out), lo)) in strain.iter().zip(piola.iter_mut()).zip(pair.iter_mut()).zip(local.iter_mut()).enumerate() {
                     let i = chunk * CHUNK + k;
                     if !self.active(i) {
@@ -463,15 +470,11 @@ impl ElasticWave {
                     } else if !cell || angle {
                         *m_out = self.pair_matrix(i, [0.0; 4], g);
                     }
-                    energy += st.energy;
                 }
-                energy
-            })
-            .collect();
-        parts.iter().sum()
+            });
     }
 
-    /// Stage 2: add the forces of the strain state to `out`; returns the hourglass energy.
+    /// Stage 2: add the forces of the strain state to `out`.
     ///
     /// Every pair force is (M_i + M_j) d_ij + (k_i + k_j)(u_j − u_i), with φ_ij on the stress part
     /// of M for the paper gradient, plus the paper form's or the cell gradient's own terms.
@@ -484,7 +487,7 @@ impl ElasticWave {
     /// plus the reaction through the corrected gradients, so M_i = T_i B_i − k_i G_i; stage 2a, which
     /// forms every P_j d_ij, adds the face tractions too. A uniform P on a closed cell with
     /// Σ L (m − X) ⊗ n = A I gives T = 0 and Σ L n = 0: no force.
-    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], work: &mut Work, out: &mut [Vec2]) -> f64 {
+    fn force_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], work: &mut Work, out: &mut [Vec2]) {
         let stars = &self.stars;
         let form = self.params.force;
         let cell = self.params.gradient == Gradient::Cell;
@@ -515,37 +518,29 @@ impl ElasticWave {
         }
         let star = if cell { &work.star[..n] } else { &work.strain[..n] };
         let paper = form == ForceForm::Paper;
-        let parts: Vec<f64> = out
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .map(|(chunk, out)| {
-                let first = chunk * CHUNK;
-                match (stars.scaled, paper) {
-                    (false, false) => self.force_chunk::<false, false>(first, out, u, x, work, star),
-                    (false, true) => self.force_chunk::<false, true>(first, out, u, x, work, star),
-                    (true, false) => self.force_chunk::<true, false>(first, out, u, x, work, star),
-                    (true, true) => self.force_chunk::<true, true>(first, out, u, x, work, star),
-                }
-            })
-            .collect();
-        parts.iter().sum()
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
+            let first = chunk * CHUNK;
+            match (stars.scaled, paper) {
+                (false, false) => self.force_chunk::<false, false>(first, out, u, x, work, star),
+                (false, true) => self.force_chunk::<false, true>(first, out, u, x, work, star),
+                (true, false) => self.force_chunk::<true, false>(first, out, u, x, work, star),
+                (true, true) => self.force_chunk::<true, true>(first, out, u, x, work, star),
+            }
+        });
     }
 
     /// Stage 2 on the elements of one chunk from element `first` (`star`: the G_i of the
-    /// hourglass); the variant is in constants so that its link loop carries no tests. Returns the
-    /// chunk's hourglass energy.
+    /// hourglass); the variant is in constants so that its link loop carries no tests.
     #[inline(always)]
-    fn force_chunk<const SCALED: bool, const PAPER: bool>(&self, first: usize, out: &mut [Vec2], u: &impl Fn(usize) -> Vec2, x: &[Vec2], work: &Work, star: &[[f64; 4]]) -> f64 {
+    fn force_chunk<const SCALED: bool, const PAPER: bool>(&self, first: usize, out: &mut [Vec2], u: &impl Fn(usize) -> Vec2, x: &[Vec2], work: &Work, star: &[[f64; 4]]) {
         let stars = &self.stars;
         let n = x.len();
         let (local, pair, k_hourglass) = (&work.local[..n], &work.pair[..n], &stars.k_hourglass[..n]);
-        let alpha = self.params.hourglass;
-        let mut hourglass = 0.0;
         for (k, f) in out.iter_mut().enumerate() {
             let i = first + k;
             let (mi, gi, hi) = (pair[i], star[i], k_hourglass[i]);
             let (wi, ui, xi) = (self.weight[i], u(i), x[i]);
-            let (mut fi, mut nonaffine) = ([0.0; 2], 0.0);
+            let mut fi = [0.0; 2];
             for &j in &stars.neighbour[stars.slots(i)] {
                 let j = j as usize;
                 let (d, du, hj) = (sub(x[j], xi), sub(u(j), ui), k_hourglass[j]);
@@ -563,16 +558,36 @@ impl ElasticWave {
                     let q = 2.0 * self.mu[i] * (sj.a - si.a);
                     fi = add(fi, scale(add(scale(gr, p), scale(perp(gr), q)), wi));
                 }
-                if alpha > 0.0 {
-                    let e = sub(du, mat_vec(&gi, d));
-                    nonaffine += e[0] * e[0] + e[1] * e[1];
-                }
             }
-            // One add per element into the chunk's sum keeps its dependency chain short.
-            hourglass += 0.5 * hi * nonaffine;
             *f = add(*f, fi);
         }
-        hourglass
+    }
+
+    /// Σ_i A_i l ψ(ε_i) + ½ Σ_i k_i Σ_j |e_ij|² of the strain state in `work` and the
+    /// displacements of the last force evaluation, formed only when asked for: the step loop
+    /// spends nothing on it.
+    fn stored_energy(&self, work: &Work) -> f64 {
+        let n = self.weight.len();
+        if self.displacement.len() != n {
+            return 0.0;
+        }
+        let (stars, u, x) = (&self.stars, &self.displacement, &self.reference);
+        let star = if self.params.gradient == Gradient::Cell { &work.star } else { &work.strain };
+        let element = |i: usize| {
+            let elastic = if self.active(i) { self.constitutive(i, work.strain[i], self.params.corotational, false).1.energy } else { 0.0 };
+            let nonaffine: f64 = stars.neighbour[stars.slots(i)]
+                .iter()
+                .map(|&j| {
+                    let j = j as usize;
+                    let e = sub(sub(u[j], u[i]), mat_vec(&star[i], sub(x[j], x[i])));
+                    e[0] * e[0] + e[1] * e[1]
+                })
+                .sum();
+            elastic + 0.5 * stars.k_hourglass[i] * nonaffine
+        };
+        // Summed chunk by chunk in order: the same for any thread count.
+        let parts: Vec<f64> = (0..n.div_ceil(CHUNK)).into_par_iter().map(|c| (c * CHUNK..n.min((c + 1) * CHUNK)).map(element).sum()).collect();
+        parts.iter().sum()
     }
 }
 
@@ -583,17 +598,27 @@ impl Interaction for ElasticWave {
 
     fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {
         let e = &model.elements;
-        let u = |i: usize| sub(e.position[i], e.reference[i]);
+        // The displacements once, so that the link sweeps read one array per neighbour, not two.
+        let mut displacement = std::mem::take(&mut self.displacement);
+        displacement.resize(e.len(), [0.0; 2]);
+        displacement.par_chunks_mut(CHUNK).zip(e.position.par_chunks(CHUNK).zip(e.reference.par_chunks(CHUNK))).for_each(|(u, (p, x))| {
+            for (u, (p, x)) in u.iter_mut().zip(p.iter().zip(x)) {
+                *u = sub(*p, *x);
+            }
+        });
+        let u = |i: usize| displacement[i];
         let mut work = std::mem::take(&mut self.work);
-        let stored = self.strain_stage(&u, &e.reference, self.params.corotational, &mut work);
-        let hourglass = self.force_stage(&u, &e.reference, &mut work, &mut out.translation);
-        let cohesive = self.cracks.add_forces(&e.position, &mut out.translation);
-        self.elastic = stored + hourglass + cohesive;
+        self.strain_stage(&u, &e.reference, self.params.corotational, &mut work);
+        self.force_stage(&u, &e.reference, &mut work, &mut out.translation);
+        self.cohesive = self.cracks.add_forces(&e.position, &mut out.translation);
+        self.elastic = Default::default();
         self.work = work;
+        self.displacement = displacement;
     }
 
     fn energy(&self) -> LawEnergy {
-        LawEnergy { elastic: self.elastic, wall_work: 0.0, fracture: self.cracks.dissipated() }
+        let elastic = *self.elastic.get_or_init(|| self.stored_energy(&self.work)) + self.cohesive;
+        LawEnergy { elastic, wall_work: 0.0, fracture: self.cracks.dissipated() }
     }
 
     /// The small-strain operator applied to v: exact at the reference state (the conservative
@@ -700,6 +725,8 @@ impl Interaction for ElasticWave {
     }
 
     fn links_changed(&mut self, model: &Model) {
+        // The energy belongs to the stars the forces came from.
+        self.elastic.get_or_init(|| self.stored_energy(&self.work));
         self.stars = Stars::build(model, &self.params, &self.mu, &self.faces);
     }
 
