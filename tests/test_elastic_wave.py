@@ -58,3 +58,18 @@ def test_elastic_wave_can_be_limited_to_some_regions():
     bad = dict(case, laws={"elastic_wave": {"regions": ["soyl"]}})
     with pytest.raises(exdem.InputError, match=r"laws.elastic_wave.regions.*did you mean `soil`"):
         exdem.Simulation(bad)
+
+
+def test_link_state_shows_the_links_a_stretch_breaks():
+    case = wave_case(corotational=False, breakage="brittle")
+    case["material"] = [dict(case["material"][0], tensile_strength=1e4, cohesion=1e6)]
+    sim = exdem.Simulation(case)
+    assert sim.link_state.shape == (len(sim.links),) and not sim.link_state.any()
+    # σ_xx ≈ E ε = 1e7 × 1e-2 = 1e5 Pa, ten times the tensile strength: the links along x break.
+    x = sim.reference.copy()
+    x[:, 0] *= 1.01
+    sim.position = x
+    sim.dt = 1e-12
+    sim.step(1)
+    state = sim.link_state
+    assert set(np.unique(state)) <= {0, 1, 2} and (state == 2).sum() > len(state) // 4

@@ -8,7 +8,7 @@ import exdem
 from conftest import ROOT
 
 
-@pytest.mark.parametrize("name, elements", [("granular_column", 1000), ("site_response", 800)])
+@pytest.mark.parametrize("name, elements", [("granular_column", 1000), ("site_response", 800), ("notched_beam", 1900)])
 def test_example_case_builds_and_steps(name, elements):
     sim = exdem.Simulation(ROOT / "examples" / name / "case.toml")
     first = sim.stages[0][0]

@@ -244,3 +244,8 @@ class Simulation:
     def links(self) -> np.ndarray:
         """Linked pairs (i, j) made at set-up, (n_links, 2)."""
         return self._sim.links
+
+    @property
+    def link_state(self) -> np.ndarray:
+        """State of each link, in the order of :attr:`links`: 0 intact, 1 damaged, 2 broken."""
+        return self._sim.link_state

@@ -290,6 +290,11 @@ impl Simulation {
         let flat: Vec<u32> = l.pairs.iter().flat_map(|p| [p[0], p[1]]).collect();
         Ok(PyArray1::from_vec(py, flat).reshape([l.len(), 2])?.into_any())
     }
+    /// State of each link in the order of `links`: 0 intact, 1 damaged, 2 broken.
+    #[getter]
+    fn link_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
+        PyArray1::from_vec(py, self.p.sim.model.links.state.iter().map(|&s| s as u8).collect())
+    }
     /// Active contacts and links as drawn in the output: pairs (n, 2), kind (0 link, 1 contact),
     /// normal force (N per model depth, compression positive).
     fn lines<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<i32>>, Bound<'py, PyArray1<f64>>)> {
