@@ -172,6 +172,8 @@ pub struct ElasticWave {
     elastic: std::sync::OnceLock<f64>,
     /// The recoverable energy of the cohesive cracks at the last force evaluation.
     cohesive: f64,
+    /// Element states for the failure check.
+    states: Vec<ElementState>,
     /// Buffers of the stiffness product, kept so that stiffness-proportional damping, which needs
     /// the product every step, allocates nothing in the step loop.
     product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
@@ -287,6 +289,7 @@ impl ElasticWave {
             reference: e.reference.clone(),
             elastic: Default::default(),
             cohesive: 0.0,
+            states: Vec::new(),
             product_scratch: Default::default(),
         }
     }
@@ -660,7 +663,11 @@ impl Interaction for ElasticWave {
             return;
         }
         let softening = matches!(self.params.breakage, Breakage::Softening { .. });
-        let (e, stars, state) = (&model.elements, &self.stars, self.state());
+        // The element states in a kept buffer, so that the check allocates nothing in the step loop.
+        let mut state = std::mem::take(&mut self.states);
+        state.clear();
+        state.extend((0..self.weight.len()).map(|i| self.element_state(i)));
+        let (e, stars) = (&model.elements, &self.stars);
         for i in 0..e.len() {
             for s in stars.slots(i) {
                 let j = stars.neighbour[s] as usize;
@@ -722,6 +729,7 @@ impl Interaction for ElasticWave {
                 }
             }
         }
+        self.states = state;
     }
 
     fn links_changed(&mut self, model: &Model) {
