@@ -172,8 +172,10 @@ pub struct ElasticWave {
     elastic: std::sync::OnceLock<f64>,
     /// The recoverable energy of the cohesive cracks at the last force evaluation.
     cohesive: f64,
-    /// Element states for the failure check.
+    /// Element states for the failure check, and σ₁ and the Mohr radius of each (apart: the
+    /// link sweep reads them for every pair).
     states: Vec<ElementState>,
+    bounds: Vec<[f64; 2]>,
     /// Buffers of the stiffness product, kept so that stiffness-proportional damping, which needs
     /// the product every step, allocates nothing in the step loop.
     product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
@@ -202,6 +204,20 @@ impl Work {
         }
         self.local.resize(n, Local::default());
     }
+}
+
+/// Centre and radius of the Mohr circle of a stress [xx, zz, xz].
+fn mohr_circle(s: [f64; 3]) -> (f64, f64) {
+    (0.5 * (s[0] + s[1]), (0.25 * (s[0] - s[1]).powi(2) + s[2] * s[2]).sqrt())
+}
+
+/// Whether a pair whose elements have (σ₁, Mohr radius) `a` and `b` is surely below the tensile
+/// strength and the cohesion on every face. σ₁ and the Mohr radius are convex in the stress, so
+/// those of the pair's mean stress are at most the means of the two elements'; the margin covers
+/// the round-off of the exact check, which this only spares.
+fn below_strength(a: [f64; 2], b: [f64; 2], tensile: f64, cohesion: f64) -> bool {
+    let margin = 1.0 - 1e-12;
+    0.5 * (a[0] + b[0]) < margin * tensile && 0.5 * (a[1] + b[1]) < margin * cohesion
 }
 
 /// R T Rᵀ for a symmetric T = [xx, zz, xz], R the rotation by (cos, sin).
@@ -290,6 +306,7 @@ impl ElasticWave {
             elastic: Default::default(),
             cohesive: 0.0,
             states: Vec::new(),
+            bounds: Vec::new(),
             product_scratch: Default::default(),
         }
     }
@@ -304,7 +321,7 @@ impl ElasticWave {
 
     /// Strain state of every element at the last force evaluation.
     pub fn state(&self) -> Vec<ElementState> {
-        (0..self.weight.len()).map(|i| self.element_state(i)).collect()
+        (0..self.weight.len()).map(|i| self.element_state(i, true)).collect()
     }
 
     /// Hold b, a and the stress of these elements at zero (a boundary element of the paper).
@@ -350,10 +367,11 @@ impl ElasticWave {
         !self.held[i] && self.stars.continuum[i]
     }
 
-    /// Strain state of element i at the last force evaluation.
-    fn element_state(&self, i: usize) -> ElementState {
+    /// Strain state of element i at the last force evaluation (`angle`: with the polar angle as
+    /// `a`; the failure check does without it).
+    fn element_state(&self, i: usize, angle: bool) -> ElementState {
         if self.active(i) {
-            self.constitutive(i, self.work.strain[i], self.params.corotational, true).1
+            self.constitutive(i, self.work.strain[i], self.params.corotational, angle).1
         } else {
             ElementState { rotation: [1.0, 0.0], ..ElementState::default() }
         }
@@ -663,10 +681,16 @@ impl Interaction for ElasticWave {
             return;
         }
         let softening = matches!(self.params.breakage, Breakage::Softening { .. });
-        // The element states in a kept buffer, so that the check allocates nothing in the step loop.
-        let mut state = std::mem::take(&mut self.states);
-        state.clear();
-        state.extend((0..self.weight.len()).map(|i| self.element_state(i)));
+        // The element states in a kept buffer, so that the check allocates nothing in the step loop,
+        // with the largest principal stress and Mohr radius of each element's stress.
+        let (mut state, mut bounds) = (std::mem::take(&mut self.states), std::mem::take(&mut self.bounds));
+        state.resize(self.weight.len(), ElementState::default());
+        bounds.resize(self.weight.len(), [0.0; 2]);
+        state.par_iter_mut().zip(bounds.par_iter_mut()).enumerate().for_each(|(i, (s, bound))| {
+            *s = self.element_state(i, false);
+            let (centre, radius) = mohr_circle(s.stress);
+            *bound = [centre + radius, radius];
+        });
         let (e, stars) = (&model.elements, &self.stars);
         for i in 0..e.len() {
             for s in stars.slots(i) {
@@ -696,6 +720,8 @@ impl Interaction for ElasticWave {
                     } else {
                         None
                     }
+                } else if below_strength(bounds[i], bounds[j], tensile, si[1].min(sj[1])) {
+                    None
                 } else {
                     let n = scale(d, 1.0 / norm(d));
                     let (a, b) = (state[i].stress, state[j].stress);
@@ -705,7 +731,7 @@ impl Interaction for ElasticWave {
                     let shear = (traction[1] * n[0] - traction[0] * n[1]).abs();
                     let (cohesion, friction) = (si[1].min(sj[1]), si[2].min(sj[2]));
                     let opens = if self.params.criterion == FailureCriterion::Principal {
-                        let (centre, radius) = (0.5 * (sig[0] + sig[1]), (0.25 * (sig[0] - sig[1]).powi(2) + sig[2] * sig[2]).sqrt());
+                        let (centre, radius) = mohr_circle(sig);
                         // n·σn = centre + radius cos 2θ, θ the angle to σ₁: within 60° when cos 2θ ≥ −½;
                         // a face pressed together does not open in tension.
                         centre + radius > tensile && normal > 0.0 && normal - centre >= -0.5 * radius
@@ -729,7 +755,7 @@ impl Interaction for ElasticWave {
                 }
             }
         }
-        self.states = state;
+        (self.states, self.bounds) = (state, bounds);
     }
 
     fn links_changed(&mut self, model: &Model) {
