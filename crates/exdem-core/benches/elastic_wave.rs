@@ -1,9 +1,11 @@
 //! Elastic-wave law: b/a (strain) stage + force stage on a 1e5-element hexagonal block, on 1 and
-//! 2 threads. Throughput is reported in elements per second (= element-steps/s).
+//! 2 threads, and the same with the failure check of a breakable continuum (strengths out of
+//! reach, so that nothing breaks). Throughput is reported in elements per second
+//! (= element-steps/s).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use exdem_core::laws::elastic_wave::{ElasticWave, ElasticWaveParams, Gradient};
-use exdem_core::laws::{Dofs, Interaction};
+use exdem_core::laws::{Breakage, Dofs, Interaction};
 use exdem_core::material::Material;
 use exdem_core::model::{Links, Model};
 use exdem_core::packing::{lattice, tributary_areas, Lattice, Polygon};
@@ -20,8 +22,8 @@ fn hexagonal_block() -> Model {
         poisson_ratio: 0.3,
         density: 2000.0,
         friction_angle: 30.0,
-        cohesion: 0.0,
-        tensile_strength: 0.0,
+        cohesion: 1e12,
+        tensile_strength: 1e12,
         damping_ratio: 0.0,
     };
     let mut model = Model::new(vec![m]);
@@ -41,14 +43,25 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("elastic_wave");
     group.throughput(Throughput::Elements(n as u64));
     group.sample_size(20);
-    let variants = [("cell/corotational", Gradient::Cell, true), ("cell/small_strain", Gradient::Cell, false), ("corrected/corotational", Gradient::Corrected, true)];
-    for (name, gradient, corotational) in variants {
+    let variants = [
+        ("cell/corotational", Gradient::Cell, true, Breakage::None),
+        ("cell/small_strain", Gradient::Cell, false, Breakage::None),
+        ("corrected/corotational", Gradient::Corrected, true, Breakage::None),
+        ("cell/corotational/failure_check", Gradient::Cell, true, Breakage::Brittle),
+    ];
+    let mut failures = Vec::new();
+    for (name, gradient, corotational, breakage) in variants {
         for threads in [1, 2] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let mut law = ElasticWave::new(&model, ElasticWaveParams { gradient, corotational, ..Default::default() });
+            let mut law = ElasticWave::new(&model, ElasticWaveParams { gradient, corotational, breakage, ..Default::default() });
             let mut f = Dofs::zeros(n);
             group.bench_function(format!("{name}/{threads}_threads/{n}_elements"), |b| {
-                b.iter(|| pool.install(|| law.add_forces(&model, 0.0, &mut f)));
+                b.iter(|| {
+                    pool.install(|| {
+                        law.add_forces(&model, 0.0, &mut f);
+                        law.failed_links(&model, &mut failures);
+                    })
+                });
             });
         }
     }
