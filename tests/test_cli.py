@@ -64,3 +64,12 @@ def test_check_warns_about_touching_regions_without_links(cli):
     assert "warning: regions lower and upper touch but share no link" in r.stdout
     r = cli("check", ROOT / "examples" / "site_response" / "case.toml")
     assert "warning" not in r.stdout
+
+
+def test_bench_runs_the_elastic_wave_problem(cli):
+    r = cli("bench", "--problem", "hex_elastic_wave", "--gradient", "corrected", "--sizes", "20", "--steps", "20", "--threads", "1", "--json")
+    assert r.returncode == 0, r.stderr
+    row = json.loads(r.stdout.splitlines()[0])
+    # 20 × 20 discs, odd rows one short; each links to its (up to) six neighbours.
+    assert row["problem"] == "hex_elastic_wave:corrected" and row["elements"] == 390
+    assert 2.5 * row["elements"] < row["contacts"] < 3 * row["elements"] and row["particle_steps_per_s"] > 0
