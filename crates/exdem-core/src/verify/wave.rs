@@ -535,6 +535,9 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
     let n = e.len();
     let (xmin, xmax) = e.reference.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, p| (m.0.min(p[0]), m.1.max(p[0])));
     let middle = 0.5 * (xmin + xmax);
+    // The line the cut and the crack follow: on a hexagonal lattice every other row has an
+    // element on the middle, so the line runs between the two columns beside it.
+    let line = if let (Notch::Cut(_), Packing::Hexagonal) = (notch_kind, packing) { middle + 0.5 * r } else { middle };
     match notch_kind {
         Notch::WeakColumn => {
             for i in 0..n {
@@ -544,10 +547,14 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
             }
         }
         Notch::Cut(depth) => {
+            // Cut from the discs' extent, so that the ligament stays on the axis whatever the
+            // lattice leaves above its top row.
+            let (zmin, zmax) = e.reference.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, p| (m.0.min(p[1]), m.1.max(p[1])));
+            let (bottom, height) = (zmin - r, zmax - zmin + 2.0 * r);
             for k in 0..model.links.len() {
                 let [a, b] = model.links.pairs[k].map(|i| e.reference[i as usize]);
-                let z = 0.5 * (a[1] + b[1]);
-                if (a[0] - middle) * (b[0] - middle) < 0.0 && (z < depth * h || z > (1.0 - depth) * h) {
+                let z = 0.5 * (a[1] + b[1]) - bottom;
+                if (a[0] - line) * (b[0] - line) < 0.0 && (z < depth * height || z > (1.0 - depth) * height) {
                     model.links.break_link(k, crate::model::FailureMode::Tension, 0.0);
                 }
             }
@@ -565,12 +572,13 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
     let params = ElasticWaveParams { breakage, criterion, ..Default::default() };
     let faces = crate::power::faces(&model, &vec![true; n]);
     let e = &model.elements;
+    // The intact faces across the line projected on it: the crack normal to the pull is that long.
     let ligament = (0..model.links.len())
-        .filter(|&k| {
-            let [a, b] = model.links.pairs[k].map(|i| e.reference[i as usize][0]);
-            model.links.state[k] == crate::model::LinkState::Intact && (a - middle) * (b - middle) < 0.0
+        .filter_map(|k| {
+            let [a, b] = model.links.pairs[k].map(|i| e.reference[i as usize]);
+            let d = sub(b, a);
+            (model.links.state[k] == crate::model::LinkState::Intact && (a[0] - line) * (b[0] - line) < 0.0).then(|| faces[k].length * model.depth * d[0].abs() / norm(d))
         })
-        .map(|k| faces[k].length * model.depth)
         .sum();
     let laws: Vec<Box<dyn Interaction>> = vec![Box::new(ElasticWave::new(&model, params))];
     let mut sim = Simulation::new(model, laws, conditions, [0.0, 0.0], 1.0)?;
@@ -591,8 +599,12 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
     // Pull to twice the notch's failure strain in plane strain uniaxial stress, plus the
     // opening at which a softening crack has separated.
     let strain = 0.9 * strength / sim.model.materials[0].youngs_modulus;
+    // A crack normal to the pull cuts faces up to 60° to it on a hexagonal lattice, which open by
+    // cos θ of the crack and carry σ_n = σ₁ cos²θ: they separate at 1/cos²θ of the crack opening
+    // of a face normal to the pull (docs/theory.md).
+    let steepest = if packing == Packing::Hexagonal { 0.25 } else { 1.0 };
     let separation = match breakage {
-        Breakage::Softening { fracture_energy } => 2.0 * fracture_energy / (0.9 * strength),
+        Breakage::Softening { fracture_energy } => 2.0 * fracture_energy / (0.9 * strength * steepest),
         _ => 0.0,
     };
     let steps = ((2.0 * strain * (xmax - xmin) + 1.2 * separation) / speed / sim.dt) as usize;
@@ -615,7 +627,7 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
         .filter(|&&k| {
             let [i, j] = links.pairs[k];
             // The weak column's own links reach 2 r from the middle.
-            (0.5 * (e.reference[i as usize][0] + e.reference[j as usize][0]) - middle).abs() <= 2.0 * r * (1.0 + 1e-9)
+            (0.5 * (e.reference[i as usize][0] + e.reference[j as usize][0]) - line).abs() <= 2.0 * r * (1.0 + 1e-9)
         })
         .count();
     let tension = failed.iter().filter(|&&k| links.failure_mode[k] == crate::model::FailureMode::Tension as u8).count();
@@ -658,38 +670,48 @@ fn fracture() -> Result<CaseResult> {
     ))
 }
 
-/// Tension softening: a double-edge-notched square-lattice block pulled apart across its
-/// ligament; the energy the books find dissipated against G_f times the ligament, at two element
-/// sizes (the crack must cost the same whatever the element size).
+/// Tension softening: a double-edge-notched block, square and hexagonal lattices, pulled apart
+/// across its ligament; the energy the books find dissipated against G_f times the ligament (its
+/// faces projected on the crack), at two element sizes each (the crack must cost the same
+/// whatever the element size and the lattice).
 fn softening() -> Result<CaseResult> {
     let (fracture_energy, depth) = (60.0, 0.25);
-    let (mut size, mut ratio, mut booked, mut broken, mut at_notch, mut peak) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut rows = vec![];
     let mut series = vec![];
-    for r in [0.02, 0.01] {
-        let p = pull_apart(Packing::Square, Notch::Cut(depth), FailureCriterion::Principal, Breakage::Softening { fracture_energy }, r)?;
-        let ligament = p.ligament;
-        size.push(2.0 * r);
-        ratio.push(p.dissipated / (fracture_energy * ligament));
-        booked.push(p.fracture / (fracture_energy * ligament));
-        broken.push(p.broken as f64);
-        at_notch.push(p.at_notch as f64);
-        // The ligament at f_t carries f_t × ligament / H of mean stress over the block's height.
-        peak.push(p.peak / (1e5 * ligament / 0.32));
-        series.extend(p.series.into_iter().map(|(name, v)| (format!("{name}_d{}", 2.0 * r), v)));
+    for (packing, tag) in [(Packing::Square, "square"), (Packing::Hexagonal, "hexagonal")] {
+        let (mut size, mut ratio, mut booked) = (vec![], vec![], vec![]);
+        for r in [0.02, 0.01] {
+            let p = pull_apart(packing, Notch::Cut(depth), FailureCriterion::Principal, Breakage::Softening { fracture_energy }, r)?;
+            let ligament = p.ligament;
+            size.push(2.0 * r);
+            ratio.push(p.dissipated / (fracture_energy * ligament));
+            booked.push(p.fracture / (fracture_energy * ligament));
+            // The ligament at f_t carries f_t × ligament / H of mean stress over the block's height.
+            rows.push(format!(
+                "{tag} d = {} m: {:.4} (booked by the cracks {:.4}; {} links broken, pre-cut included, {} within 2 r of the notch line; peak mean σ_xx / (f_t × ligament / H) {:.4})",
+                2.0 * r,
+                ratio[ratio.len() - 1],
+                booked[booked.len() - 1],
+                p.broken,
+                p.at_notch,
+                p.peak / (1e5 * ligament / 0.32)
+            ));
+            series.extend(p.series.into_iter().map(|(name, v)| (format!("{name}_{tag}_d{}", 2.0 * r), v)));
+        }
+        series.extend([(format!("size_{tag}"), size), (format!("ratio_{tag}"), ratio), (format!("booked_{tag}"), booked)]);
     }
-    let error = ratio.iter().map(|x| (x - 1.0).abs()).fold(0.0, f64::max);
-    series.extend([("size".into(), size.clone()), ("ratio".into(), ratio.clone()), ("booked".into(), booked.clone())]);
+    let ratios: Vec<f64> = series.iter().filter(|(name, _)| name.starts_with("ratio_")).flat_map(|(_, v)| v.clone()).collect();
+    let error = ratios.iter().map(|x| (x - 1.0).abs()).fold(0.0, f64::max);
+    let worst = ratios.iter().copied().max_by(|a, b| (a - 1.0).abs().total_cmp(&(b - 1.0).abs())).unwrap_or(f64::NAN);
     Ok(result(
         "wave.softening",
         &format!(
-            "energy dissipated (the energy books' remainder) in pulling a double-edge-notched square-lattice block apart (ligament 0.5 H, G_f = {fracture_energy} J/m², f_t = 1e5 Pa, E = 1e8 Pa, cohesive cracks) over G_f × ligament × l, at element sizes d = {size:?} m: {}; booked by the cracks {}; links broken (pre-cut included) {broken:?}, within 2 r of the notch line {at_notch:?}; peak mean σ_xx over f_t × ligament / H {}",
-            ratio.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
-            booked.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
-            peak.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
+            "energy dissipated (the energy books' remainder) in pulling a double-edge-notched block apart (ligament 0.5 H, G_f = {fracture_energy} J/m², f_t = 1e5 Pa, E = 1e8 Pa, cohesive cracks) over G_f × ligament × l, the ligament's faces projected on the crack line: {}",
+            rows.join("; "),
         ),
-        "a crack that separates fully dissipates G_f per unit area of its faces",
+        "a crack that separates fully dissipates G_f per unit area of crack normal to σ₁",
         1.0,
-        ratio[ratio.len() - 1],
+        worst,
         error,
         0.05,
         series,
