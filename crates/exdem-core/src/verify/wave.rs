@@ -562,13 +562,19 @@ fn pull_apart(packing: Packing, notch_kind: Notch, criterion: FailureCriterion, 
     }
     let side = |right: bool| -> Vec<u32> { (0..n as u32).filter(|&i| if right { e.reference[i as usize][0] > xmax - 1.5 * r } else { e.reference[i as usize][0] < xmin + 1.5 * r }).collect() };
     let (left, right) = (side(false), side(true));
-    let corner = *left.iter().min_by(|&&a, &&b| e.reference[a as usize][1].total_cmp(&e.reference[b as usize][1])).unwrap_or(&0);
+    let bottom = |side: &[u32]| *side.iter().min_by(|&&a, &&b| e.reference[a as usize][1].total_cmp(&e.reference[b as usize][1])).unwrap_or(&0);
+    let (corner, right_corner) = (bottom(&left), bottom(&right));
     let speed = 5e-3;
-    let conditions = vec![
+    let mut conditions = vec![
         BoundaryCondition { group: "left".into(), elements: left, dofs: dof::X, prescription: Prescription::Fixed },
         BoundaryCondition { group: "corner".into(), elements: vec![corner], dofs: dof::Z, prescription: Prescription::Fixed },
         BoundaryCondition { group: "right".into(), elements: right, dofs: dof::X, prescription: Prescription::Velocity(TimeFunction::Constant(speed)) },
     ];
+    if let Notch::Cut(_) = notch_kind {
+        // Once split, the right half would be free to slide along a crack whose faces are
+        // inclined (hexagonal lattice), closing them: a grip holds it on the axis.
+        conditions.push(BoundaryCondition { group: "right_corner".into(), elements: vec![right_corner], dofs: dof::Z, prescription: Prescription::Fixed });
+    }
     let params = ElasticWaveParams { breakage, criterion, ..Default::default() };
     let faces = crate::power::faces(&model, &vec![true; n]);
     let e = &model.elements;
@@ -765,5 +771,13 @@ mod tests {
     #[test]
     fn wave_rigid_rotation() {
         check("wave.rigid_rotation");
+    }
+}
+#[cfg(test)]
+mod probe {
+    #[test]
+    fn hex_probe() {
+        let p = super::pull_apart(super::Packing::Hexagonal, super::Notch::Cut(0.25), crate::laws::elastic_wave::FailureCriterion::Principal, crate::laws::Breakage::Softening { fracture_energy: 60.0 }, 0.02).unwrap();
+        eprintln!("ratio {} booked {} broken {} lig {} residual {} peak {}", p.dissipated / (60.0 * p.ligament), p.fracture / (60.0 * p.ligament), p.broken, p.ligament, p.residual, p.peak); let s = &p.series[1].1; eprintln!("stress {:?}", s.iter().step_by(10).map(|v| (v / 1e3).round()).collect::<Vec<_>>());
     }
 }

@@ -3,14 +3,17 @@
 //! the face's normal traction, softening linearly with the opening.
 //!
 //! At the break the continuum stops carrying the face's traction, so a uniform stress across it
-//! is balanced by the cohesive force F = f_t L_ij l starting at full strength (an extrinsic
-//! cohesive law): the stored energy is continuous and no energy appears at the break. The
-//! opening δ = |x_j − x_i| − ρ_0 is measured from the distance at the break; on the envelope
-//! F = F_0 (1 − δ/δ_c), δ_c = 2 G_f / f_t, so a crack that separates fully has dissipated
-//! exactly G_f L_ij l whatever the element size. Unloading and reloading follow the secant to
-//! the origin (F = F(δ_max) δ/δ_max, recoverable energy ½ F δ); a closed crack (δ ≤ 0) carries
-//! nothing, contact does. The force is bounded by F_0, so the steep secant after a tiny opening
-//! cannot make the explicit step unstable; it is left out of the critical-step estimate.
+//! is balanced by the cohesive force F_0 = σ_n L_ij l, σ_n the normal traction of the face when it
+//! failed (an extrinsic cohesive law): the stored energy is continuous and no energy appears at
+//! the break. The opening δ = |x_j − x_i| − ρ_0 is measured from the distance at the break; on the
+//! envelope F = F_0 (1 − δ/δ_c). The face is a piece of a crack normal to σ₁ whose share of the
+//! crack is its projection L_ij |cos θ| (θ between the link and σ₁), so δ_c = 2 G_f |cos θ| / σ_n
+//! makes ½ F_0 δ_c = G_f L_ij |cos θ| l: a crack that separates fully has dissipated G_f per unit
+//! of its length normal to σ₁, whatever the element size and the lattice (docs/theory.md).
+//! Unloading and reloading follow the secant to the origin (F = F(δ_max) δ/δ_max, recoverable
+//! energy ½ F δ); a closed crack (δ ≤ 0) carries nothing, contact does. The force is bounded by
+//! F_0, so the steep secant after a tiny opening cannot make the explicit step unstable; it is
+//! left out of the critical-step estimate.
 
 use crate::geom::{add, norm, scale, sub, Vec2};
 use crate::model::LinkState;
@@ -22,7 +25,7 @@ use super::super::LineSet;
 pub struct CohesiveCracks {
     fracture_energy: f64,
     pairs: Vec<[u32; 2]>,
-    /// F_0 = f_t L_ij l (N) and δ_c (m).
+    /// F_0 = σ_n L_ij l (N) and δ_c (m).
     capacity: Vec<f64>,
     critical: Vec<f64>,
     /// ρ_0, the link's length at the break.
@@ -30,7 +33,7 @@ pub struct CohesiveCracks {
     /// Largest opening so far (softening history) and the force of the last evaluation.
     opening_max: Vec<f64>,
     force: Vec<f64>,
-    /// G_f L l of the cracks that separated fully (J).
+    /// G_f L |cos θ| l of the cracks that separated fully (J).
     separated: f64,
 }
 
@@ -40,11 +43,12 @@ impl CohesiveCracks {
     }
 
     /// A link of face length × depth `face` between elements `pair` failed in tension at distance
-    /// `rest`, its face carrying the normal traction `traction` (≤ the tensile strength).
-    pub fn open(&mut self, pair: [u32; 2], traction: f64, tensile_strength: f64, face: f64, rest: f64) {
+    /// `rest`, its face carrying the normal traction `traction` > 0; `share` = |cos θ|, the
+    /// fraction of the face that the crack normal to σ₁ counts (1: the face is its own crack).
+    pub fn open(&mut self, pair: [u32; 2], traction: f64, share: f64, face: f64, rest: f64) {
         self.pairs.push(pair);
         self.capacity.push(traction * face);
-        self.critical.push(2.0 * self.fracture_energy / tensile_strength);
+        self.critical.push(2.0 * self.fracture_energy * share / traction);
         self.rest.push(rest);
         self.opening_max.push(0.0);
         self.force.push(0.0);
@@ -62,7 +66,7 @@ impl CohesiveCracks {
             let opening = length - self.rest[k];
             let (cap, critical) = (self.capacity[k], self.critical[k]);
             if opening >= critical {
-                // The area under the envelope: ½ F_0 δ_c (G_f L l for a face that failed at f_t).
+                // The area under the envelope: ½ F_0 δ_c = G_f L |cos θ| l.
                 self.separated += 0.5 * cap * critical;
                 self.remove(k);
                 continue;
@@ -123,7 +127,7 @@ mod tests {
     fn a_crack_dissipates_the_fracture_energy_over_its_face() {
         let (gf, ft, face) = (100.0, 1e5, 0.02);
         let mut c = CohesiveCracks::new(gf);
-        c.open([0, 1], ft, ft, face, 1.0);
+        c.open([0, 1], ft, 1.0, face, 1.0);
         let critical = 2.0 * gf / ft;
         let mut work = 0.0;
         let mut last = (0.0, 0.0);
@@ -151,5 +155,35 @@ mod tests {
         assert_eq!(c.pairs.len(), 0, "the crack separated");
         assert!((work - gf * face).abs() < 2e-3 * gf * face, "work {work} vs G_f L l = {}", gf * face);
         assert!((c.dissipated() - gf * face).abs() < 1e-12 * gf * face);
+    }
+
+    /// A face at 60° to σ₁ = f_t on a crack normal to σ₁ opened by w along σ₁: it carries
+    /// σ_n = f_t cos²θ, opens by w cos θ along its link, and has dissipated G_f L cos θ l (its share
+    /// of the crack) when it lets go, at w = 2 G_f / (f_t cos²θ).
+    #[test]
+    fn an_inclined_face_dissipates_the_fracture_energy_of_its_projection() {
+        let (gf, ft, face, theta) = (100.0, 1e5, 0.02, std::f64::consts::PI / 3.0);
+        let (cos, sin) = (theta.cos(), theta.sin());
+        let mut c = CohesiveCracks::new(gf);
+        c.open([0, 1], ft * cos * cos, cos, face, 10.0);
+        let separation = 2.0 * gf / (ft * cos * cos);
+        let (mut work, mut last, mut apart) = (0.0, (0.0, 0.0), f64::NAN);
+        for k in 0..=20000 {
+            let w = 1.5 * separation * k as f64 / 20000.0;
+            let mut f = vec![[0.0; 2]; 2];
+            c.add_forces(&[[0.0, 0.0], [10.0 * cos + w, 10.0 * sin]], &mut f);
+            // The force along the crack normal that holds the crack shut.
+            let force = -f[1][0];
+            work += 0.5 * (force + last.1) * (w - last.0);
+            last = (w, force);
+            if c.pairs.is_empty() && apart.is_nan() {
+                apart = w;
+            }
+        }
+        let share = gf * face * cos;
+        assert!((work - share).abs() < 1e-3 * share, "work {work} vs G_f L cos θ l = {share}");
+        assert!((c.dissipated() - share).abs() < 1e-12 * share);
+        // |x_j − x_i| − ρ_0 = w cos θ + w² sin²θ / (2 ρ_0) + …: 0.06 % more at the separation.
+        assert!((apart / separation - 1.0).abs() < 2e-3, "separated at w = {apart}, closed form {separation}");
     }
 }

@@ -645,8 +645,10 @@ impl Interaction for ElasticWave {
                 let d = sub(e.position[j], e.position[i]);
                 let (si, sj) = (self.strength[i], self.strength[j]);
                 let tensile = si[0].min(sj[0]);
-                // The normal traction on the face when it fails (the strain criterion: f_t).
-                let mut normal = tensile;
+                // The normal traction on the face when it fails (the strain criterion: f_t), and
+                // |cos θ| to σ₁, the share of the face a crack normal to σ₁ counts (the strain
+                // criterion: 1, the link is its own crack).
+                let (mut normal, mut share) = (tensile, 1.0);
                 let mode = if self.params.criterion == FailureCriterion::Strain {
                     let tensile_strain = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
                     let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
@@ -672,10 +674,12 @@ impl Interaction for ElasticWave {
                     normal = traction[0] * n[0] + traction[1] * n[1];
                     let shear = (traction[1] * n[0] - traction[0] * n[1]).abs();
                     let (cohesion, friction) = (si[1].min(sj[1]), si[2].min(sj[2]));
+                    let (centre, radius) = (0.5 * (sig[0] + sig[1]), (0.25 * (sig[0] - sig[1]).powi(2) + sig[2] * sig[2]).sqrt());
+                    // n·σn = centre + radius cos 2θ, θ the angle to σ₁ (any angle when σ is isotropic).
+                    let cos_2theta = if radius > 0.0 { ((normal - centre) / radius).clamp(-1.0, 1.0) } else { 1.0 };
+                    share = (0.5 * (1.0 + cos_2theta)).sqrt();
                     let opens = if self.params.criterion == FailureCriterion::Principal {
-                        let (centre, radius) = (0.5 * (sig[0] + sig[1]), (0.25 * (sig[0] - sig[1]).powi(2) + sig[2] * sig[2]).sqrt());
-                        // n·σn = centre + radius cos 2θ, θ the angle to σ₁: within 60° when cos 2θ ≥ −½;
-                        // a face pressed together does not open in tension.
+                        // Within 60° of σ₁ when cos 2θ ≥ −½; a face pressed together does not open in tension.
                         centre + radius > tensile && normal > 0.0 && normal - centre >= -0.5 * radius
                     } else {
                         normal > tensile
@@ -692,7 +696,7 @@ impl Interaction for ElasticWave {
                     let link = stars.link[s] as usize;
                     out.push(LinkFailure { link, mode });
                     if softening && mode == FailureMode::Tension {
-                        self.cracks.open([i as u32, j as u32], normal.min(tensile), tensile, self.faces[link].length * model.depth, norm(d));
+                        self.cracks.open([i as u32, j as u32], normal.min(tensile), share, self.faces[link].length * model.depth, norm(d));
                     }
                 }
             }
