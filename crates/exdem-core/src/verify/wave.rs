@@ -773,11 +773,3 @@ mod tests {
         check("wave.rigid_rotation");
     }
 }
-#[cfg(test)]
-mod probe {
-    #[test]
-    fn hex_probe() {
-        let p = super::pull_apart(super::Packing::Hexagonal, super::Notch::Cut(0.25), crate::laws::elastic_wave::FailureCriterion::Principal, crate::laws::Breakage::Softening { fracture_energy: 60.0 }, 0.02).unwrap();
-        eprintln!("ratio {} booked {} broken {} lig {} residual {} peak {}", p.dissipated / (60.0 * p.ligament), p.fracture / (60.0 * p.ligament), p.broken, p.ligament, p.residual, p.peak); let s = &p.series[1].1; eprintln!("stress {:?}", s.iter().step_by(10).map(|v| (v / 1e3).round()).collect::<Vec<_>>());
-    }
-}

@@ -106,6 +106,12 @@ impl CohesiveCracks {
         self.separated + self.capacity.iter().zip(&self.opening_max).map(|(cap, max)| 0.5 * cap * max).sum::<f64>()
     }
 
+    /// ½ F_0 δ_c of each open crack: what it will have dissipated when it separates.
+    #[cfg(test)]
+    pub fn at_separation(&self) -> Vec<f64> {
+        self.capacity.iter().zip(&self.critical).map(|(cap, critical)| 0.5 * cap * critical).collect()
+    }
+
     /// The cracks as damaged lines, tension negative as for links.
     pub fn lines(&self, out: &mut LineSet) {
         for (pair, f) in self.pairs.iter().zip(&self.force) {

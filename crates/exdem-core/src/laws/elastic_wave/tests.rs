@@ -117,6 +117,12 @@ fn stretched_failures(tensile: f64, eps: f64, criterion: FailureCriterion) -> (M
 
 /// Links failing under the strain [ε_xx, ε_zz] of a hexagonal block (shear strength out of reach).
 fn strained_failures(tensile: f64, eps: [f64; 2], criterion: FailureCriterion) -> (Model, Vec<LinkFailure>) {
+    let (model, _, out) = strained_law(tensile, eps, criterion, Breakage::Brittle);
+    (model, out)
+}
+
+/// The block of `strained_failures`, its law after the failure check, and the failures.
+fn strained_law(tensile: f64, eps: [f64; 2], criterion: FailureCriterion, breakage: Breakage) -> (Model, ElasticWave, Vec<LinkFailure>) {
     let mut mat = material(0.25);
     mat.tensile_strength = tensile;
     mat.cohesion = 1e12;
@@ -126,12 +132,40 @@ fn strained_failures(tensile: f64, eps: [f64; 2], criterion: FailureCriterion) -
             model.elements.position[i][c] = model.elements.reference[i][c] * (1.0 + eps[c]);
         }
     }
-    let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage: Breakage::Brittle, criterion, corotational: false, ..Default::default() });
+    let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage, criterion, corotational: false, ..Default::default() });
     let mut f = Dofs::zeros(model.elements.len());
     law.add_forces(&model, 0.0, &mut f);
     let mut out = Vec::new();
     law.failed_links(&model, &mut out);
-    (model, out)
+    (model, law, out)
+}
+
+/// Uniaxial tension σ₁ along x just past f_t on a hexagonal block: the faces at 0° and ±60°
+/// open as cohesive cracks that, when separated, will have dissipated G_f L |cos θ| l, their
+/// length projected on a crack normal to σ₁ — not G_f L l σ_n/f_t, a quarter of it at 60°.
+#[test]
+fn softening_faces_dissipate_the_fracture_energy_of_their_projection_on_the_crack() {
+    let m = material(0.25);
+    let (lam, mu) = (m.lame_lambda(crate::material::Plane::Strain), m.shear_modulus());
+    let eps = 1e-4;
+    // ε_zz that leaves σ_zz = 0: σ₁ = σ_xx = (λ+2μ − λ²/(λ+2μ)) ε.
+    let strain = [eps, -lam / (lam + 2.0 * mu) * eps];
+    let sigma1 = (lam + 2.0 * mu) * strain[0] + lam * strain[1];
+    let fracture_energy = 50.0;
+    let (model, law, out) = strained_law(0.99 * sigma1, strain, FailureCriterion::Principal, Breakage::Softening { fracture_energy });
+    assert_eq!(out.len(), model.links.len(), "every link is within 60° of σ₁");
+    let at_separation = law.cracks.at_separation();
+    assert_eq!(at_separation.len(), out.len());
+    let mut inclined = 0;
+    for (f, energy) in out.iter().zip(at_separation) {
+        let [i, j] = model.links.pairs[f.link].map(|v| v as usize);
+        let d = sub(model.elements.position[j], model.elements.position[i]);
+        let cos = d[0].abs() / crate::geom::norm(d);
+        let expect = fracture_energy * law.faces[f.link].length * model.depth * cos;
+        assert!((energy - expect).abs() < 1e-9 * expect, "link at cos θ = {cos}: {energy} J vs G_f L |cos θ| l = {expect} J");
+        inclined += (cos < 0.9) as usize;
+    }
+    assert!(inclined > 0, "the ±60° faces are among them");
 }
 
 #[test]
