@@ -309,21 +309,23 @@ def _(r, ax):
 @plot("wave.softening")
 def _(r, ax):
     s = r["series"]
-    for d in s["size"]:
-        key = f"{d}"
-        # The right edge moves at 5 mm/s.
-        ax.plot(5.0 * np.asarray(s[f"time_d{key}"]), np.asarray(s[f"stress_d{key}"]) / 1e3, label=f"d = {d} m")
+    for lattice, style in (("square", "-"), ("hexagonal", "--")):
+        for d in s[f"size_{lattice}"]:
+            key = f"{lattice}_d{d}"
+            # The right edge moves at 5 mm/s.
+            ax.plot(5.0 * np.asarray(s[f"time_{key}"]), np.asarray(s[f"stress_{key}"]) / 1e3, style, label=f"{lattice}, d = {d} m")
     # The ligament (half the height) at f_t = 100 kPa softening linearly to δ_c = 2 G_f / f_t = 1.2 mm,
     # in series with the unnotched bulk, 0.64 m at E/(1 − ν²) (mm per kPa).
     bulk = 0.64 / (1e8 / (1 - 0.25**2)) * 1e6
     stress = np.linspace(50.0, 0.0, 100)
     pull = np.concatenate([[0.0], 1.2 * (1.0 - stress / 50.0) + bulk * stress, [2.7]])
     ax.plot(pull, np.concatenate([[0.0], stress, [0.0]]), "k:", lw=1, label="ligament at f_t (1 − δ/δ_c) + elastic bulk")
+    ax.set_xlim(0.0, 4.0)
     ax.set_xlabel("pull (mm)")
     ax.set_ylabel("mean σ_xx (kPa)")
-    ratios = ", ".join(f"{x:.3f}" for x in s["ratio"])
+    ratios = "; ".join(f"{lattice} " + ", ".join(f"{x:.3f}" for x in s[f"ratio_{lattice}"]) for lattice in ("square", "hexagonal"))
     ax.set_title(f"Double-edge-notched block, cohesive cracks: dissipated / (G_f × ligament) = {ratios}", fontsize=8)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
 
 
 @plot("wave.convergence")

@@ -73,7 +73,8 @@ pub struct ElasticWaveParams {
     /// c_i = 2/m_i in the paper gradient; false: c_i = 1, the literal sum of eq. 6.
     pub normalise: bool,
     /// Whether links break on `criterion`, and how: brittle, or (tension) softening into a
-    /// cohesive crack that dissipates G_f per unit face (see `cohesive`); shear failure is brittle.
+    /// cohesive crack that dissipates G_f per unit of crack normal to σ₁ (see `cohesive`); shear
+    /// failure is brittle.
     pub breakage: Breakage,
     /// What a link fails on.
     pub criterion: FailureCriterion,
