@@ -247,6 +247,8 @@ pub struct ElasticWaveSpec {
     pub breakage: BreakageSpec,
     /// G_f (J/m²), with breakage = "softening".
     pub fracture_energy: Option<f64>,
+    /// G_II (J/m²), with breakage = "softening": shear failures soften too (absent: brittle).
+    pub shear_fracture_energy: Option<f64>,
     /// What links fail on: "principal" (default), "stress" or "strain".
     #[serde(default)]
     pub criterion: CriterionSpec,
@@ -1161,6 +1163,11 @@ impl CaseFile {
                 CriterionSpec::Strain => FailureCriterion::Strain,
             };
             let breakage = breakage("laws.elastic_wave", ew.breakage, ew.fracture_energy)?;
+            let shear_fracture_energy = match (ew.shear_fracture_energy, breakage) {
+                (None, _) => None,
+                (Some(g), Breakage::Softening { .. }) => Some(positive("laws.elastic_wave.shear_fracture_energy".into(), g)?),
+                (Some(g), _) => return Err(Error::input("laws.elastic_wave.shear_fracture_energy", g, "only used with breakage = \"softening\"")),
+            };
             if breakage != Breakage::None {
                 need_strengths(&model, &linked_materials(&model, &regions), "laws.elastic_wave", "elastic-wave links")?;
             }
@@ -1172,6 +1179,7 @@ impl CaseFile {
                 corotational: ew.corotational,
                 normalise: true,
                 breakage,
+                shear_fracture_energy,
                 criterion,
                 regions,
             };
@@ -1464,6 +1472,12 @@ duration = 0.01
         assert!(msg.starts_with("material[sand].tensile_strength"), "{msg}");
         let strong = text.replace("friction_angle = 30\n", "friction_angle = 30\ntensile_strength = 1e4\ncohesion = 2e4\n");
         CaseFile::from_toml(&strong.replace("hourglass = 0.2", "breakage = \"softening\"\nfracture_energy = 50")).unwrap().prepare().unwrap();
+        // G_II: positive, and only with softening.
+        CaseFile::from_toml(&strong.replace("hourglass = 0.2", "breakage = \"softening\"\nfracture_energy = 50\nshear_fracture_energy = 200")).unwrap().prepare().unwrap();
+        let msg = error_of(&strong.replace("hourglass = 0.2", "breakage = \"softening\"\nfracture_energy = 50\nshear_fracture_energy = -1"));
+        assert!(msg.starts_with("laws.elastic_wave.shear_fracture_energy = -1") && msg.contains("> 0"), "{msg}");
+        let msg = error_of(&strong.replace("hourglass = 0.2", "breakage = \"brittle\"\nshear_fracture_energy = 200"));
+        assert!(msg.starts_with("laws.elastic_wave.shear_fracture_energy") && msg.contains("only used"), "{msg}");
     }
 
     #[test]

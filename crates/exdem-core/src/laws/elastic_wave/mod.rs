@@ -76,6 +76,9 @@ pub struct ElasticWaveParams {
     /// cohesive crack that dissipates G_f per unit of crack normal to σ₁ (see `cohesive`); shear
     /// failure is brittle.
     pub breakage: Breakage,
+    /// G_II (J/m²) with softening breakage: a link failing in shear softens into a cohesive
+    /// tangential crack that dissipates G_II per unit face (see `cohesive`); `None`: brittle.
+    pub shear_fracture_energy: Option<f64>,
     /// What a link fails on.
     pub criterion: FailureCriterion,
     /// The regions (indices) whose elements form the continuum; `None`: every element. Links to
@@ -93,6 +96,7 @@ impl Default for ElasticWaveParams {
             corotational: true,
             normalise: true,
             breakage: Breakage::None,
+            shear_fracture_energy: None,
             criterion: FailureCriterion::Principal,
             regions: None,
         }
@@ -261,10 +265,10 @@ impl ElasticWave {
         let mut work = Work::default();
         work.resize(n);
         let strength = (0..n).map(|i| [mat(i).tensile_strength, mat(i).cohesion, mat(i).friction_coefficient()]).collect();
-        let cracks = CohesiveCracks::new(match params.breakage {
-            Breakage::Softening { fracture_energy } => fracture_energy,
-            _ => 0.0,
-        });
+        let cracks = match params.breakage {
+            Breakage::Softening { fracture_energy } => CohesiveCracks::new(fracture_energy, params.shear_fracture_energy),
+            _ => CohesiveCracks::default(),
+        };
         ElasticWave {
             cracks,
             strength,
@@ -650,6 +654,8 @@ impl Interaction for ElasticWave {
                 // |cos θ| to σ₁, the share of the face a crack normal to σ₁ counts (the strain
                 // criterion: 1, the link is its own crack).
                 let (mut normal, mut share) = (tensile, 1.0);
+                // The shear traction along perp(n) on element i (the strain criterion: c, signed as the slip).
+                let (cohesion, shear_traction);
                 let mode = if self.params.criterion == FailureCriterion::Strain {
                     let tensile_strain = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
                     let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
@@ -660,6 +666,8 @@ impl Interaction for ElasticWave {
                     let unrotated = [c * d[0] + sn * d[1], -sn * d[0] + c * d[1]];
                     let back = scale(unrotated, 1.0 / norm([c, sn]));
                     let slip = (reference[0] * back[1] - reference[1] * back[0]) / (length * length);
+                    cohesion = si[1].min(sj[1]);
+                    shear_traction = cohesion * slip.signum();
                     if (norm(d) - length) / length > tensile_strain {
                         Some(FailureMode::Tension)
                     } else if slip.abs() > shear {
@@ -673,8 +681,8 @@ impl Interaction for ElasticWave {
                     let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
                     let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
                     normal = traction[0] * n[0] + traction[1] * n[1];
-                    let shear = (traction[1] * n[0] - traction[0] * n[1]).abs();
-                    let (cohesion, friction) = (si[1].min(sj[1]), si[2].min(sj[2]));
+                    (cohesion, shear_traction) = (si[1].min(sj[1]), traction[1] * n[0] - traction[0] * n[1]);
+                    let (shear, friction) = (shear_traction.abs(), si[2].min(sj[2]));
                     let (centre, radius) = (0.5 * (sig[0] + sig[1]), (0.25 * (sig[0] - sig[1]).powi(2) + sig[2] * sig[2]).sqrt());
                     // n·σn = centre + radius cos 2θ, θ the angle to σ₁ (any angle when σ is isotropic).
                     let cos_2theta = if radius > 0.0 { ((normal - centre) / radius).clamp(-1.0, 1.0) } else { 1.0 };
@@ -696,8 +704,11 @@ impl Interaction for ElasticWave {
                 if let Some(mode) = mode {
                     let link = stars.link[s] as usize;
                     out.push(LinkFailure { link, mode });
+                    let (pair, face) = ([i as u32, j as u32], self.faces.get(link).map_or(0.0, |f| f.length * model.depth));
                     if softening && mode == FailureMode::Tension {
-                        self.cracks.open([i as u32, j as u32], normal.min(tensile), share, self.faces[link].length * model.depth, norm(d));
+                        self.cracks.open(pair, normal.min(tensile), share, face, norm(d));
+                    } else if softening {
+                        self.cracks.slip(pair, shear_traction, cohesion, face, d);
                     }
                 }
             }

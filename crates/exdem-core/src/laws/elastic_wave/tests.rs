@@ -123,21 +123,61 @@ fn strained_failures(tensile: f64, eps: [f64; 2], criterion: FailureCriterion) -
 
 /// The block of `strained_failures`, its law after the failure check, and the failures.
 fn strained_law(tensile: f64, eps: [f64; 2], criterion: FailureCriterion, breakage: Breakage) -> (Model, ElasticWave, Vec<LinkFailure>) {
+    deformed_law([tensile, 1e12], [eps[0], 0.0, 0.0, eps[1]], ElasticWaveParams { breakage, criterion, corotational: false, ..Default::default() })
+}
+
+/// A hexagonal block of tensile strength and cohesion `strength` under x = (I + H) X, its law
+/// after the failure check, and the failures.
+fn deformed_law(strength: [f64; 2], h: [f64; 4], params: ElasticWaveParams) -> (Model, ElasticWave, Vec<LinkFailure>) {
     let mut mat = material(0.25);
-    mat.tensile_strength = tensile;
-    mat.cohesion = 1e12;
+    [mat.tensile_strength, mat.cohesion] = strength;
     let mut model = block(mat, Packing::Hexagonal, 0.3, 0.3, 0.03, 0).unwrap();
     for i in 0..model.elements.len() {
-        for c in 0..2 {
-            model.elements.position[i][c] = model.elements.reference[i][c] * (1.0 + eps[c]);
-        }
+        let [x, z] = model.elements.reference[i];
+        model.elements.position[i] = [x + h[0] * x + h[1] * z, z + h[2] * x + h[3] * z];
     }
-    let mut law = ElasticWave::new(&model, ElasticWaveParams { breakage, criterion, corotational: false, ..Default::default() });
+    let mut law = ElasticWave::new(&model, params);
     let mut f = Dofs::zeros(model.elements.len());
     law.add_forces(&model, 0.0, &mut f);
     let mut out = Vec::new();
     law.failed_links(&model, &mut out);
     (model, law, out)
+}
+
+/// Shear u_z = γ x past the cohesion: the links along x (τ = σ_xz = μγ on their faces, no normal
+/// traction) fail in shear, and with G_II each becomes a tangential cohesive crack that pulls its
+/// elements along the face with F_0 = c L l, the side of the traction, and will have dissipated
+/// G_II L l when it has slipped s_c = 2 G_II / c; without G_II they are brittle.
+#[test]
+fn shear_softening_cracks_start_at_the_cohesion_and_owe_the_mode_two_energy() {
+    let m = material(0.25);
+    let gamma = 1e-4;
+    let tau = m.shear_modulus() * gamma;
+    let shear_energy = 80.0;
+    let params = |shear_fracture_energy| ElasticWaveParams { breakage: Breakage::Softening { fracture_energy: 50.0 }, shear_fracture_energy, criterion: FailureCriterion::Stress, corotational: false, ..Default::default() };
+    let (model, mut law, out) = deformed_law([1e12, 0.99 * tau], [0.0, 0.0, gamma, 0.0], params(Some(shear_energy)));
+    assert!(!out.is_empty() && out.iter().all(|f| f.mode == FailureMode::Shear));
+    let at_separation = law.cracks.at_separation();
+    assert_eq!(at_separation.len(), out.len());
+    let mut f = vec![[0.0; 2]; model.elements.len()];
+    law.cracks.add_forces(&model.elements.position, &mut f);
+    for (failure, energy) in out.iter().zip(at_separation) {
+        let [i, j] = model.links.pairs[failure.link].map(|v| v as usize);
+        let d = sub(model.elements.reference[j], model.elements.reference[i]);
+        assert!(d[1].abs() < 1e-9, "only the links along x fail, got {d:?}");
+        let face = law.faces[failure.link].length * model.depth;
+        assert!((energy - shear_energy * face).abs() < 1e-9 * shear_energy * face, "{energy} J vs G_II L l = {} J", shear_energy * face);
+        // The element on the left is pulled up by the one on the right (σ_xz > 0), with c L l
+        // along the face's tangent at the break (turned by γ), when it is its only crack.
+        if out.iter().filter(|g| model.links.pairs[g.link].contains(&(i as u32))).count() == 1 {
+            let (expect, now) = (0.99 * tau * face, sub(model.elements.position[j], model.elements.position[i]));
+            let along = crate::geom::dot(f[i], perp(now)) / crate::geom::norm(now);
+            assert!((along - expect * d[0].signum()).abs() < 1e-9 * expect && (crate::geom::norm(f[i]) - expect).abs() < 1e-9 * expect, "force on {i}: {:?}, {expect} N along perp(x_j − x_i)", f[i]);
+        }
+    }
+    let (_, brittle, again) = deformed_law([1e12, 0.99 * tau], [0.0, 0.0, gamma, 0.0], params(None));
+    assert_eq!(again.len(), out.len());
+    assert!(brittle.cracks.at_separation().is_empty(), "no G_II: shear failures are brittle");
 }
 
 /// Uniaxial tension σ₁ along x just past f_t on a hexagonal block: the faces at 0° and ±60°
