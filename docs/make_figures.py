@@ -320,11 +320,11 @@ def _(r, ax):
     stress = np.linspace(50.0, 0.0, 100)
     pull = np.concatenate([[0.0], 1.2 * (1.0 - stress / 50.0) + bulk * stress, [2.7]])
     ax.plot(pull, np.concatenate([[0.0], stress, [0.0]]), "k:", lw=1, label="ligament at f_t (1 − δ/δ_c) + elastic bulk")
-    ax.set_xlim(0.0, 4.0)
+    ax.set_xlim(0.0, 3.0)
     ax.set_xlabel("pull (mm)")
     ax.set_ylabel("mean σ_xx (kPa)")
     ratios = "; ".join(f"{lattice} " + ", ".join(f"{x:.3f}" for x in s[f"ratio_{lattice}"]) for lattice in ("square", "hexagonal"))
-    ax.set_title(f"Double-edge-notched block, cohesive cracks: dissipated / (G_f × ligament) = {ratios}", fontsize=8)
+    ax.set_title(f"Notched block, cohesive cracks: dissipated / (G_f × ligament): {ratios}", fontsize=8)
     ax.legend(fontsize=7)
 
 
