@@ -35,8 +35,9 @@ enum Measure {
     /// while closed.
     Opening { rest: f64 },
     /// Shear: the slip t·(x_j − x_i) − s_0 along the face's tangent at the break, t oriented so
-    /// that the face resisted a positive slip; the force along t, either way.
-    Slip { tangent: Vec2, origin: f64 },
+    /// that the face resisted a positive slip; the force along t, either way, until the faces
+    /// have also moved apart by s_c (from ρ_0, the length at the break).
+    Slip { tangent: Vec2, origin: f64, rest: f64 },
 }
 
 /// The cohesive cracks of one law, one entry per failed link that still carries traction.
@@ -89,7 +90,7 @@ impl CohesiveCracks {
             return false;
         }
         let tangent = scale(perp(d), shear.signum() / norm(d));
-        self.push(pair, traction * face, 2.0 * g / traction, Measure::Slip { tangent, origin: dot(tangent, d) });
+        self.push(pair, traction * face, 2.0 * g / traction, Measure::Slip { tangent, origin: dot(tangent, d), rest: norm(d) });
         true
     }
 
@@ -103,12 +104,12 @@ impl CohesiveCracks {
             let [i, j] = self.pairs[k].map(|v| v as usize);
             let d = sub(position[j], position[i]);
             // The measure along `direction`, the unit vector the force on i acts along.
-            let (opening, direction, closes) = match self.measure[k] {
+            let (opening, direction, closes, apart) = match self.measure[k] {
                 Measure::Opening { rest } => {
                     let length = norm(d);
-                    (length - rest, scale(d, 1.0 / length), true)
+                    (length - rest, scale(d, 1.0 / length), true, false)
                 }
-                Measure::Slip { tangent, origin } => (dot(tangent, d) - origin, tangent, false),
+                Measure::Slip { tangent, origin, rest } => (dot(tangent, d) - origin, tangent, false, norm(d) - rest >= self.critical[k]),
             };
             let (cap, critical) = (self.capacity[k], self.critical[k]);
             if opening.abs() >= critical {
@@ -128,6 +129,13 @@ impl CohesiveCracks {
             } else {
                 envelope * opening / max
             };
+            if apart {
+                // A shear crack whose faces have parted lets go: its energy so far, dissipated
+                // and stored, is spent.
+                self.separated += 0.5 * cap * max + 0.5 * f * opening;
+                self.remove(k);
+                continue;
+            }
             self.force[k] = f;
             stored += 0.5 * f * opening;
             let pull = scale(direction, f);
@@ -270,6 +278,14 @@ mod tests {
         assert_eq!(cracks.pairs.len(), 0, "the crack separated");
         assert!((work - g2 * face).abs() < 2e-3 * g2 * face, "work {work} vs G_II L l = {}", g2 * face);
         assert!((cracks.dissipated() - g2 * face).abs() < 1e-12 * g2 * face);
+        // Parted faces let go, and what the crack held is booked.
+        assert!(cracks.slip([0, 1], c, c, face, [1.0, 0.0]));
+        let mut f = vec![[0.0; 2]; 2];
+        cracks.add_forces(&[[0.0, 0.0], [1.0, 0.2 * critical]], &mut f);
+        let held = 0.5 * c * face * 0.2 * critical + 0.5 * c * face * 0.8 * 0.2 * critical;
+        cracks.add_forces(&[[0.0, 0.0], [1.0 + critical, 0.2 * critical]], &mut f);
+        assert!(cracks.pairs.is_empty(), "parted by s_c");
+        assert!((cracks.dissipated() - g2 * face - held).abs() < 1e-9 * g2 * face, "booked {} vs {}", cracks.dissipated(), g2 * face + held);
         let mut brittle = CohesiveCracks::new(100.0, None);
         assert!(!brittle.slip([0, 1], c, c, face, [1.0, 0.0]), "no G_II: brittle");
     }
