@@ -24,6 +24,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.free_surface", run: free_surface },
         Case { id: "wave.fracture", run: fracture },
         Case { id: "wave.softening", run: softening },
+        Case { id: "wave.shear_softening", run: shear_softening },
     ]
 }
 
@@ -724,11 +725,91 @@ fn softening() -> Result<CaseResult> {
     ))
 }
 
+/// Shear softening: two rows of a square lattice, both driven (the lower held, the upper moved
+/// along x), so the shear is uniform and known; past τ = c every link fails in shear, the links
+/// between the rows slip by the rows' relative motion until their cracks separate, the links
+/// along the rows do not slip. The energy books' remainder, less the elastic energy the block
+/// gives up when its continuum is gone at the break (brittle, measured), over G_II Σ L l of the
+/// links between the rows.
+fn shear_softening() -> Result<CaseResult> {
+    let (shear_energy, cohesion, r) = (1000.0, 1e5, 0.02);
+    let mut rock = material(0.25);
+    rock.tensile_strength = 1e3 * cohesion;
+    rock.cohesion = cohesion;
+    let model = block(rock, Packing::Square, 0.64, 4.0 * r, r, 0)?;
+    let e = &model.elements;
+    let n = e.len();
+    let row = |upper: bool| -> Vec<u32> { (0..n as u32).filter(|&i| (e.reference[i as usize][1] > 2.0 * r) == upper).collect() };
+    let faces = crate::power::faces(&model, &vec![true; n]);
+    let between: f64 = (0..model.links.len())
+        .filter(|&k| {
+            let [a, b] = model.links.pairs[k].map(|i| e.reference[i as usize][1]);
+            (a - b).abs() > r
+        })
+        .map(|k| faces[k].length * model.depth)
+        .sum();
+    let speed = 0.1;
+    let conditions = vec![
+        BoundaryCondition { group: "lower".into(), elements: row(false), dofs: dof::X | dof::Z, prescription: Prescription::Fixed },
+        BoundaryCondition { group: "upper".into(), elements: row(true), dofs: dof::Z, prescription: Prescription::Fixed },
+        BoundaryCondition { group: "upper_x".into(), elements: row(true), dofs: dof::X, prescription: Prescription::Velocity(TimeFunction::Constant(speed)) },
+    ];
+    let params = ElasticWaveParams { breakage: Breakage::Softening { fracture_energy: 60.0 }, shear_fracture_energy: Some(shear_energy), ..Default::default() };
+    let laws: Vec<Box<dyn Interaction>> = vec![Box::new(ElasticWave::new(&model, params))];
+    let mut sim = Simulation::new(model, laws, conditions, [0.0, 0.0], 1.0)?;
+    sim.dt = 0.5 * sim.critical_step().dt_critical;
+    // The slip at failure, c/μ over the row spacing, and the slip at separation.
+    let mu = sim.model.materials[0].shear_modulus();
+    let slip = 1.2 * (cohesion / mu * 2.0 * r + 2.0 * shear_energy / cohesion);
+    let steps = (slip / speed / sim.dt) as usize;
+    // The continuum's energy at the last step before the break: all of it goes at the break.
+    let mut released = 0.0;
+    let (mut time, mut stored, mut booked) = (vec![], vec![], vec![]);
+    for k in 0..steps {
+        sim.step()?;
+        let energy = sim.energy();
+        if sim.model.links.broken_count() == 0 {
+            released = energy.elastic;
+        }
+        if k % (steps / 300).max(1) == 0 {
+            time.push(sim.time);
+            stored.push(energy.elastic);
+            booked.push(energy.fracture_dissipated);
+        }
+    }
+    let links = &sim.model.links;
+    let shear = (0..links.len()).filter(|&k| links.state[k] == crate::model::LinkState::Broken && links.failure_mode[k] == crate::model::FailureMode::Shear as u8).count();
+    let energy = sim.energy();
+    let reference = shear_energy * between;
+    let ratio = (energy.contact_dissipated - released) / reference;
+    Ok(result(
+        "wave.shear_softening",
+        &format!(
+            "two driven rows of a square lattice (d = {} m, 16 columns) sheared past τ = c = {cohesion:.0e} Pa with G_II = {shear_energy} J/m²: (energy books' remainder − elastic energy released at the break) / (G_II × Σ L l between the rows) = {ratio:.5}; remainder alone {:.5}; booked by the cracks {:.5}; {shear} of {} links failed in shear; released {released:.3} J of {reference:.1} J",
+            2.0 * r,
+            energy.contact_dissipated / reference,
+            energy.fracture_dissipated / reference,
+            links.len(),
+        ),
+        "a shear crack that slips to separation dissipates G_II per unit area of its face",
+        1.0,
+        ratio,
+        (ratio - 1.0).abs(),
+        0.01,
+        vec![("time".into(), time), ("elastic".into(), stored), ("fracture".into(), booked)],
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
     fn wave_softening() {
         check("wave.softening");
+    }
+
+    #[test]
+    fn wave_shear_softening() {
+        check("wave.shear_softening");
     }
 
     fn check(id: &str) {
