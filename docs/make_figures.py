@@ -328,6 +328,20 @@ def _(r, ax):
     ax.legend(fontsize=7)
 
 
+@plot("wave.shear_softening")
+def _(r, ax):
+    s = r["series"]
+    # The upper row moves at 0.1 m/s.
+    slip = 100.0 * np.asarray(s["time"])
+    ax.plot(slip, s["fracture"], label="booked by the shear cracks")
+    ax.plot(slip, s["elastic"], label="stored (continuum, then cracks ½ F s)")
+    ax.axhline(s["reference"][0], color="k", ls=":", lw=1, label="G_II × Σ L l between the rows")
+    ax.set_xlabel("slip of the upper row (mm)")
+    ax.set_ylabel("energy (J per model depth)")
+    ax.set_title(f"Two rows sheared to separation: (remainder − release) / (G_II Σ L l) = {r['measured']:.4f}", fontsize=9)
+    ax.legend(fontsize=8)
+
+
 @plot("wave.convergence")
 def _(r, ax):
     s = r["series"]

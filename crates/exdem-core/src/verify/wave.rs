@@ -796,7 +796,7 @@ fn shear_softening() -> Result<CaseResult> {
         ratio,
         (ratio - 1.0).abs(),
         0.01,
-        vec![("time".into(), time), ("elastic".into(), stored), ("fracture".into(), booked)],
+        vec![("time".into(), time), ("elastic".into(), stored), ("fracture".into(), booked), ("reference".into(), vec![reference])],
     ))
 }
 
