@@ -181,6 +181,7 @@ pub struct ElasticWave {
     /// link sweep reads them for every pair).
     states: Vec<ElementState>,
     bounds: Vec<[f64; 2]>,
+    failing: Vec<bool>,
     /// Buffers of the stiffness product, kept so that stiffness-proportional damping, which needs
     /// the product every step, allocates nothing in the step loop.
     product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
@@ -209,6 +210,20 @@ impl Work {
         }
         self.local.resize(n, Local::default());
     }
+}
+
+/// A link that fails, and what its cohesive crack starts from.
+struct LinkCheck {
+    mode: FailureMode,
+    /// x_j − x_i.
+    d: Vec2,
+    tensile: f64,
+    /// The face's normal traction (the strain criterion: f_t), and |cos θ| to σ₁.
+    normal: f64,
+    share: f64,
+    /// Cohesion, and the shear traction along perp(n) on element i.
+    cohesion: f64,
+    shear_traction: f64,
 }
 
 /// Centre and radius of the Mohr circle of a stress [xx, zz, xz].
@@ -312,6 +327,7 @@ impl ElasticWave {
             cohesive: 0.0,
             states: Vec::new(),
             bounds: Vec::new(),
+            failing: Vec::new(),
             product_scratch: Default::default(),
         }
     }
@@ -615,6 +631,68 @@ impl ElasticWave {
         let parts: Vec<f64> = (0..n.div_ceil(CHUNK)).into_par_iter().map(|c| (c * CHUNK..n.min((c + 1) * CHUNK)).map(element).sum()).collect();
         parts.iter().sum()
     }
+    /// The failure check of the link in slot `s` of element i, from the element states `state`
+    /// and their (σ₁, Mohr radius) `bounds`.
+    fn check_link(&self, model: &Model, state: &[ElementState], bounds: &[[f64; 2]], i: usize, s: usize) -> Option<LinkCheck> {
+        let e = &model.elements;
+        let j = self.stars.neighbour[s] as usize;
+        let d = sub(e.position[j], e.position[i]);
+        let (si, sj) = (self.strength[i], self.strength[j]);
+        let tensile = si[0].min(sj[0]);
+        // The normal traction on the face when it fails (the strain criterion: f_t), and
+        // |cos θ| to σ₁, the share of the face a crack normal to σ₁ counts (the strain
+        // criterion: 1, the link is its own crack).
+        let (mut normal, mut share) = (tensile, 1.0);
+        // The shear traction along perp(n) on element i (the strain criterion: c, signed as the slip).
+        let (cohesion, mut shear_traction) = (si[1].min(sj[1]), 0.0);
+        let mode = if self.params.criterion == FailureCriterion::Strain {
+            let tensile_strain = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
+            let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
+            let reference = sub(e.reference[j], e.reference[i]);
+            let length = norm(reference);
+            // The mean rotation of the two elements takes the rigid part out of the slip.
+            let [c, sn] = add(state[i].rotation, state[j].rotation);
+            let unrotated = [c * d[0] + sn * d[1], -sn * d[0] + c * d[1]];
+            let back = scale(unrotated, 1.0 / norm([c, sn]));
+            let slip = (reference[0] * back[1] - reference[1] * back[0]) / (length * length);
+            shear_traction = cohesion * slip.signum();
+            if (norm(d) - length) / length > tensile_strain {
+                Some(FailureMode::Tension)
+            } else if slip.abs() > shear {
+                Some(FailureMode::Shear)
+            } else {
+                None
+            }
+        } else if below_strength(bounds[i], bounds[j], tensile, cohesion) {
+            None
+        } else {
+            let n = scale(d, 1.0 / norm(d));
+            let (a, b) = (state[i].stress, state[j].stress);
+            let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
+            let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
+            normal = traction[0] * n[0] + traction[1] * n[1];
+            shear_traction = traction[1] * n[0] - traction[0] * n[1];
+            let (shear, friction) = (shear_traction.abs(), si[2].min(sj[2]));
+            let (centre, radius) = mohr_circle(sig);
+            // n·σn = centre + radius cos 2θ, θ the angle to σ₁ (any angle when σ is isotropic).
+            let cos_2theta = if radius > 0.0 { ((normal - centre) / radius).clamp(-1.0, 1.0) } else { 1.0 };
+            share = (0.5 * (1.0 + cos_2theta)).sqrt();
+            let opens = if self.params.criterion == FailureCriterion::Principal {
+                // Within 60° of σ₁ when cos 2θ ≥ −½; a face pressed together does not open in tension.
+                centre + radius > tensile && normal > 0.0 && normal - centre >= -0.5 * radius
+            } else {
+                normal > tensile
+            };
+            if opens {
+                Some(FailureMode::Tension)
+            } else if shear > cohesion + (-normal).max(0.0) * friction {
+                Some(FailureMode::Shear)
+            } else {
+                None
+            }
+        };
+        mode.map(|mode| LinkCheck { mode, d, tensile, normal, share, cohesion, shear_traction })
+    }
 }
 
 impl Interaction for ElasticWave {
@@ -686,91 +764,37 @@ impl Interaction for ElasticWave {
             return;
         }
         let softening = matches!(self.params.breakage, Breakage::Softening { .. });
-        // The element states in a kept buffer, so that the check allocates nothing in the step loop,
-        // with the largest principal stress and Mohr radius of each element's stress.
-        let (mut state, mut bounds) = (std::mem::take(&mut self.states), std::mem::take(&mut self.bounds));
-        state.resize(self.weight.len(), ElementState::default());
-        bounds.resize(self.weight.len(), [0.0; 2]);
+        // Kept buffers, so that the check allocates nothing in the step loop: the element states,
+        // the largest principal stress and Mohr radius of each, and whether any of an element's
+        // links (to higher-numbered neighbours) fails.
+        let (mut state, mut bounds, mut failing) = (std::mem::take(&mut self.states), std::mem::take(&mut self.bounds), std::mem::take(&mut self.failing));
+        let n = self.weight.len();
+        state.resize(n, ElementState::default());
+        bounds.resize(n, [0.0; 2]);
+        failing.resize(n, false);
         state.par_iter_mut().zip(bounds.par_iter_mut()).enumerate().for_each(|(i, (s, bound))| {
             *s = self.element_state(i, false);
             let (centre, radius) = mohr_circle(s.stress);
             *bound = [centre + radius, radius];
         });
-        let (e, stars) = (&model.elements, &self.stars);
-        for i in 0..e.len() {
-            for s in stars.slots(i) {
-                let j = stars.neighbour[s] as usize;
-                if j < i {
-                    continue;
-                }
-                let d = sub(e.position[j], e.position[i]);
-                let (si, sj) = (self.strength[i], self.strength[j]);
-                let tensile = si[0].min(sj[0]);
-                // The normal traction on the face when it fails (the strain criterion: f_t), and
-                // |cos θ| to σ₁, the share of the face a crack normal to σ₁ counts (the strain
-                // criterion: 1, the link is its own crack).
-                let (mut normal, mut share) = (tensile, 1.0);
-                // The shear traction along perp(n) on element i (the strain criterion: c, signed as the slip).
-                let (cohesion, mut shear_traction) = (si[1].min(sj[1]), 0.0);
-                let mode = if self.params.criterion == FailureCriterion::Strain {
-                    let tensile_strain = (si[0] / self.young[i]).min(sj[0] / self.young[j]);
-                    let shear = (si[1] / self.mu[i]).min(sj[1] / self.mu[j]);
-                    let reference = sub(e.reference[j], e.reference[i]);
-                    let length = norm(reference);
-                    // The mean rotation of the two elements takes the rigid part out of the slip.
-                    let [c, sn] = add(state[i].rotation, state[j].rotation);
-                    let unrotated = [c * d[0] + sn * d[1], -sn * d[0] + c * d[1]];
-                    let back = scale(unrotated, 1.0 / norm([c, sn]));
-                    let slip = (reference[0] * back[1] - reference[1] * back[0]) / (length * length);
-                    shear_traction = cohesion * slip.signum();
-                    if (norm(d) - length) / length > tensile_strain {
-                        Some(FailureMode::Tension)
-                    } else if slip.abs() > shear {
-                        Some(FailureMode::Shear)
-                    } else {
-                        None
-                    }
-                } else if below_strength(bounds[i], bounds[j], tensile, cohesion) {
-                    None
-                } else {
-                    let n = scale(d, 1.0 / norm(d));
-                    let (a, b) = (state[i].stress, state[j].stress);
-                    let sig = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
-                    let traction = [sig[0] * n[0] + sig[2] * n[1], sig[2] * n[0] + sig[1] * n[1]];
-                    normal = traction[0] * n[0] + traction[1] * n[1];
-                    shear_traction = traction[1] * n[0] - traction[0] * n[1];
-                    let (shear, friction) = (shear_traction.abs(), si[2].min(sj[2]));
-                    let (centre, radius) = mohr_circle(sig);
-                    // n·σn = centre + radius cos 2θ, θ the angle to σ₁ (any angle when σ is isotropic).
-                    let cos_2theta = if radius > 0.0 { ((normal - centre) / radius).clamp(-1.0, 1.0) } else { 1.0 };
-                    share = (0.5 * (1.0 + cos_2theta)).sqrt();
-                    let opens = if self.params.criterion == FailureCriterion::Principal {
-                        // Within 60° of σ₁ when cos 2θ ≥ −½; a face pressed together does not open in tension.
-                        centre + radius > tensile && normal > 0.0 && normal - centre >= -0.5 * radius
-                    } else {
-                        normal > tensile
-                    };
-                    if opens {
-                        Some(FailureMode::Tension)
-                    } else if shear > cohesion + (-normal).max(0.0) * friction {
-                        Some(FailureMode::Shear)
-                    } else {
-                        None
-                    }
-                };
-                if let Some(mode) = mode {
-                    let link = stars.link[s] as usize;
-                    out.push(LinkFailure { link, mode });
-                    let (pair, face) = ([i as u32, j as u32], self.faces.get(link).map_or(0.0, |f| f.length * model.depth));
-                    if softening && mode == FailureMode::Tension {
-                        self.cracks.open(pair, normal.min(tensile), share, face, norm(d));
-                    } else if softening {
-                        self.cracks.slip(pair, shear_traction, cohesion, face, d);
-                    }
+        let stars = &self.stars;
+        let links_of = |i: usize| stars.slots(i).filter(move |&s| stars.neighbour[s] as usize > i);
+        failing.par_iter_mut().enumerate().for_each(|(i, f)| *f = links_of(i).any(|s| self.check_link(model, &state, &bounds, i, s).is_some()));
+        // The few elements with failing links, in order: the same failures for any thread count.
+        for i in (0..n).filter(|&i| failing[i]) {
+            for s in links_of(i) {
+                let Some(f) = self.check_link(model, &state, &bounds, i, s) else { continue };
+                let link = self.stars.link[s] as usize;
+                out.push(LinkFailure { link, mode: f.mode });
+                let (pair, face) = ([i as u32, self.stars.neighbour[s]], self.faces.get(link).map_or(0.0, |f| f.length * model.depth));
+                if softening && f.mode == FailureMode::Tension {
+                    self.cracks.open(pair, f.normal.min(f.tensile), f.share, face, norm(f.d));
+                } else if softening {
+                    self.cracks.slip(pair, f.shear_traction, f.cohesion, face, f.d);
                 }
             }
         }
-        (self.states, self.bounds) = (state, bounds);
+        (self.states, self.bounds, self.failing) = (state, bounds, failing);
     }
 
     fn links_changed(&mut self, model: &Model) {
