@@ -372,10 +372,43 @@ fn bar_wave() -> Result<CaseResult> {
     ))
 }
 
-/// Brazilian disc: a hexagonal disc between two loading caps closing at constant speed.
-fn brazilian() -> Result<CaseResult> {
-    let (radius, r) = (0.25, 0.01);
-    let mat = material(2e10, 0.2, 2400.0);
+/// What a Brazilian split test measured.
+pub(crate) struct Split {
+    /// The peak load on the top cap.
+    pub peak: f64,
+    /// The load when the first link broke in tension, and when.
+    pub initiation: f64,
+    pub initiation_time: f64,
+    /// Where the law writes a stress field: the mean σ_xx of the elements within 1.5 r of the
+    /// centre over 2P/(πDl), at the last sample before the first break.
+    pub centre_factor: Option<f64>,
+    /// Distance from the centre of the first tension crack (the mean of the links that broke first).
+    pub initiation_distance: f64,
+    /// Share of the tension cracks within |x| < R/2 about the loaded diameter.
+    pub central: f64,
+    /// Links broken in tension and in shear.
+    pub broken: [u64; 2],
+    pub elements: usize,
+    /// The disc's radius and depth.
+    pub radius: f64,
+    pub depth: f64,
+    pub energy: crate::simulation::Energy,
+    pub series: Vec<(String, Vec<f64>)>,
+}
+
+impl Split {
+    /// The macroscopic tensile strength 2 P_peak / (π D l).
+    pub fn strength(&self) -> f64 {
+        2.0 * self.peak / (std::f64::consts::PI * 2.0 * self.radius * self.depth)
+    }
+}
+
+/// Brazilian disc: a hexagonal packing (element radius r) of a disc of radius `radius` of one
+/// material between two loading caps closing at `speed` each, the interactions from `laws`,
+/// run for at most `duration` (stopped once the load has fallen below a third of its peak after
+/// the split). The caps are the top and bottom two rows within ±0.15 R of the vertical diameter
+/// (a ~ 17° arc), held in `cap_dofs` (rough caps: x, z and rotation; frictionless: z).
+pub(crate) fn brazilian_split(mat: Material, radius: f64, r: f64, cap_dofs: u8, laws: &dyn Fn(&Model) -> Vec<Box<dyn Interaction>>, damping: crate::simulation::Damping, speed: f64, duration: f64) -> Result<Split> {
     let sides = 96;
     let circle = Polygon {
         vertices: (0..sides).map(|k| {
@@ -385,14 +418,13 @@ fn brazilian() -> Result<CaseResult> {
     };
     let discs = packing::lattice(&circle, Lattice::Hexagonal, r).expect("lattice");
     let areas = packing::tributary_areas(&circle, &discs);
-    let mut model = disc_model(mat.clone(), &discs, &areas);
+    let mut model = disc_model(mat, &discs, &areas);
     // The lattice is not centred: take the disc's centre as the mean of the element centres.
     let n = model.elements.len();
     let centre = model.elements.reference.iter().fold([0.0; 2], |c, p| add(c, scale(*p, 1.0 / n as f64)));
     model.links = Links::build(&model.elements, 0.01);
     let top_z = model.elements.reference.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
     let bottom_z = model.elements.reference.iter().map(|p| p[1]).fold(f64::MAX, f64::min);
-    // Loading caps: the top and bottom two rows within ±0.15 R of the vertical diameter (a ~ 17° arc).
     let cap = |z0: f64| -> Vec<u32> {
         (0..n as u32)
             .filter(|&i| {
@@ -402,41 +434,43 @@ fn brazilian() -> Result<CaseResult> {
             .collect()
     };
     let (top, bottom) = (cap(top_z), cap(bottom_z));
-    let speed = 0.02;
     let bc = |g: &str, elements: Vec<u32>, v: f64| BoundaryCondition {
         group: g.into(),
         elements,
-        dofs: dof::X | dof::Z | dof::ROT,
+        dofs: cap_dofs,
         prescription: Prescription::Velocity(TimeFunction::Constant(v)),
     };
-    let laws: Vec<Box<dyn Interaction>> = vec![
-        Box::new(ElementSprings::new(&model, ElementSpringParams { normal_stiffness: None, shear_ratio: 0.25, skin: 0.5 * r })),
-        Box::new(pore(&model, 0.8, 0.38, Breakage::Brittle)),
-    ];
+    let laws = laws(&model);
     let mut sim = Simulation::new(model, laws, vec![bc("top", top.clone(), -speed), bc("bottom", bottom, speed)], [0.0, 0.0], 1.0)?;
     let crit = sim.critical_step();
     sim.dt = 0.5 * crit.dt_critical;
-    // Mass-proportional damping of about 10 % in the disc's lowest modes (ω ≈ c/R) keeps the
-    // loading quasi-static.
-    sim.damping.mass_proportional = 0.2 * (mat.youngs_modulus / mat.density).sqrt() / radius;
+    sim.damping = damping;
     let (mut displacement, mut load, mut cracks) = (vec![], vec![], vec![]);
-    let mut peak: f64 = 0.0;
-    let steps = (4e-3 / sim.dt) as u64;
+    let (mut peak, mut initiation_time) = (0.0f64, f64::NAN);
+    let (mut initiation, mut centre_factor, mut centre_stress) = (None, None, vec![]);
+    let near_centre: Vec<usize> = (0..n).filter(|&i| norm(sub(sim.model.elements.reference[i], centre)) < 1.5 * r).collect();
+    let steps = (duration / sim.dt) as u64;
     for step in 0..steps {
         sim.step()?;
         let force: f64 = top.iter().map(|&i| sim.forces.translation[i as usize][1]).sum();
         peak = peak.max(force);
+        if initiation.is_none() && sim.broken[0] > 0 {
+            (initiation, initiation_time) = (Some(force), sim.time);
+            centre_factor = centre_stress.last().zip(load.last()).map(|(s, p): (&f64, &f64)| s * std::f64::consts::PI * radius * sim.model.depth / p);
+        }
         if step % 10 == 0 {
             displacement.push(2.0 * speed * sim.time);
             load.push(force);
             cracks.push((sim.broken[0] + sim.broken[1]) as f64);
+            if let Some((_, s)) = sim.element_fields().into_iter().find(|(name, _)| name == "stress_xx") {
+                centre_stress.push(near_centre.iter().map(|&i| s[i]).sum::<f64>() / near_centre.len() as f64);
+            }
         }
         // Stop well after the split: the load has fallen below a third of its peak.
         if peak > 0.0 && force < 0.3 * peak && sim.broken[0] > 20 {
             break;
         }
     }
-    let sigma_macro = 2.0 * peak / (std::f64::consts::PI * 2.0 * radius * sim.model.depth);
     let links = &sim.model.links;
     let e = &sim.model.elements;
     let (mut bx, mut bz, mut mode, mut when) = (vec![], vec![], vec![], vec![]);
@@ -449,30 +483,54 @@ fn brazilian() -> Result<CaseResult> {
             when.push(links.failure_time[k]);
         }
     }
-    // Split pattern: share of the tension cracks within the band |x| < R/2 about the loaded diameter.
     let tension: Vec<usize> = (0..bx.len()).filter(|&k| mode[k] == 1.0).collect();
+    let first = tension.iter().map(|&k| when[k]).fold(f64::INFINITY, f64::min);
+    let firsts: Vec<usize> = tension.iter().copied().filter(|&k| when[k] == first).collect();
+    let initiation_distance = firsts.iter().map(|&k| bx[k].hypot(bz[k])).sum::<f64>() / firsts.len().max(1) as f64;
     let central = tension.iter().filter(|&&k| bx[k].abs() < 0.5 * radius).count() as f64 / tension.len().max(1) as f64;
+    let mut series: Vec<(String, Vec<f64>)> = vec![
+        ("displacement".into(), displacement),
+        ("load".into(), load),
+        ("cracks".into(), cracks),
+        ("crack_x".into(), bx),
+        ("crack_z".into(), bz),
+        ("crack_mode".into(), mode),
+        ("crack_time".into(), when),
+        ("central_share".into(), vec![central]),
+        ("element_x".into(), e.reference.iter().map(|p| p[0] - centre[0]).collect()),
+        ("element_z".into(), e.reference.iter().map(|p| p[1] - centre[1]).collect()),
+        ("radius".into(), vec![r]),
+    ];
+    if !centre_stress.is_empty() {
+        series.push(("centre_stress_xx".into(), centre_stress));
+    }
+    Ok(Split { peak, initiation: initiation.unwrap_or(f64::NAN), initiation_time, centre_factor, initiation_distance, central, broken: sim.broken, elements: n, radius, depth: sim.model.depth, energy: sim.energy(), series })
+}
+
+/// Brazilian disc of brittle pore springs.
+fn brazilian() -> Result<CaseResult> {
+    let (radius, r) = (0.25, 0.01);
+    let mat = material(2e10, 0.2, 2400.0);
+    let laws = |model: &Model| -> Vec<Box<dyn Interaction>> {
+        vec![
+            Box::new(ElementSprings::new(model, ElementSpringParams { normal_stiffness: None, shear_ratio: 0.25, skin: 0.5 * r })),
+            Box::new(pore(model, 0.8, 0.38, Breakage::Brittle)),
+        ]
+    };
+    // Mass-proportional damping of about 10 % in the disc's lowest modes (ω ≈ c/R) keeps the
+    // loading quasi-static.
+    let damping = crate::simulation::Damping { mass_proportional: 0.2 * (mat.youngs_modulus / mat.density).sqrt() / radius, ..Default::default() };
+    let split = brazilian_split(mat.clone(), radius, r, dof::X | dof::Z | dof::ROT, &laws, damping, 0.02, 4e-3)?;
+    let central = split.central;
     Ok(result(
         "pore.brazilian",
-        "macroscopic tensile strength 2P/(πD) of a brittle Brazilian disc (R = 0.25 m, 567 elements) over the link tensile strength σ_t (reported; the case checks that the disc splits along the loaded diameter: ≥ 75 % of the tension cracks within |x| < R/2; error = shortfall of that share)",
+        &format!("macroscopic tensile strength 2P/(πD) of a brittle Brazilian disc (R = 0.25 m, {} elements) over the link tensile strength σ_t (reported; the case checks that the disc splits along the loaded diameter: ≥ 75 % of the tension cracks within |x| < R/2; error = shortfall of that share)", split.elements),
         "split test: σ_t,macro = 2 P_peak / (π D l)",
         mat.tensile_strength,
-        sigma_macro,
+        split.strength(),
         if central >= 0.75 { 0.0 } else { 0.75 - central },
         0.0,
-        vec![
-            ("displacement".into(), displacement),
-            ("load".into(), load),
-            ("cracks".into(), cracks),
-            ("crack_x".into(), bx),
-            ("crack_z".into(), bz),
-            ("crack_mode".into(), mode),
-            ("crack_time".into(), when),
-            ("central_share".into(), vec![central]),
-            ("element_x".into(), e.reference.iter().map(|p| p[0] - centre[0]).collect()),
-            ("element_z".into(), e.reference.iter().map(|p| p[1] - centre[1]).collect()),
-            ("radius".into(), vec![r]),
-        ],
+        split.series,
     ))
 }
 

@@ -12,7 +12,8 @@ use crate::material::Material;
 use crate::boundary::{BoundaryCondition, Prescription, TimeFunction};
 use crate::model::{dof, Links, Model};
 use crate::packing::{self, Disc, Lattice, Polygon, RadiusDistribution, RandomSpec};
-use crate::simulation::Simulation;
+use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
+use crate::simulation::{Damping, Simulation};
 
 pub fn cases() -> Vec<Case> {
     vec![
@@ -24,6 +25,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "wave.free_surface", run: free_surface },
         Case { id: "wave.fracture", run: fracture },
         Case { id: "wave.softening", run: softening },
+        Case { id: "wave.brazilian", run: brazilian },
     ]
 }
 
@@ -696,6 +698,87 @@ fn softening() -> Result<CaseResult> {
     ))
 }
 
+/// The Brazilian disc of `pore.brazilian` (R = 0.25 m, r = 0.01 m, E = 20 GPa, f_t = 1 MPa) with
+/// elastic-wave links failing on the principal criterion with `breakage`; broken pairs touch
+/// through element springs. The caps hold z only (frictionless): caps held in x too pull the
+/// surface inwards and the continuum cracks in tension beside the cap edges first.
+fn brazilian_split(breakage: Breakage) -> Result<super::pore::Split> {
+    let (radius, r) = (0.25, 0.01);
+    let mut mat = super::pore::material(2e10, 0.2, 2400.0);
+    // Shear under the cap edges starts at 2P/(πDl) ≈ 0.62 c (measured for c/f_t = 1, 1.5, 2):
+    // Griffith's c = 2 f_t would clear the split at ≈ 1.03 f_t by only 20 %; c = 10 f_t keeps the
+    // whole run free of shear.
+    mat.cohesion = 10.0 * mat.tensile_strength;
+    let laws = |model: &Model| -> Vec<Box<dyn Interaction>> {
+        vec![
+            Box::new(ElementSprings::new(model, ElementSpringParams { normal_stiffness: None, shear_ratio: 0.25, skin: 0.5 * r }).skipping_linked_pairs()),
+            Box::new(ElasticWave::new(model, ElasticWaveParams { breakage, criterion: FailureCriterion::Principal, ..Default::default() })),
+        ]
+    };
+    // The closure of pore.brazilian (1.6e-4 m) at a quarter of its speed: the split starts after
+    // ≈ 55 P-wave transits of the disc (at 4× the speed the load at the split is 0.9 % higher).
+    let speed = 0.005;
+    super::pore::brazilian_split(mat, radius, r, dof::Z, &laws, Damping { local: 0.7, ..Default::default() }, speed, 1.6e-4 / (2.0 * speed))
+}
+
+/// Centre σ_xx of a disc under uniform radial pressure on two opposite arcs of half-angle α, over
+/// the line-load value 2P/(πDl), P the resultant (Hondros): (sin 2α − α)/sin α.
+fn arc_load_factor(alpha: f64) -> f64 {
+    ((2.0 * alpha).sin() - alpha) / alpha.sin()
+}
+
+/// Brazilian split of an elastic-wave disc: 2P/(πDl) when the split starts, against f_t; the
+/// split must start at the centre and run along the loaded diameter.
+fn brazilian() -> Result<CaseResult> {
+    let brittle = brazilian_split(Breakage::Brittle)?;
+    let fracture_energy = 20.0;
+    let soft = brazilian_split(Breakage::Softening { fracture_energy })?;
+    let mat = super::pore::material(2e10, 0.2, 2400.0);
+    let (f_t, r) = (mat.tensile_strength, 0.01);
+    let transit = 2.0 * brittle.radius / mat.p_wave_speed(crate::material::Plane::Strain);
+    let line = |s: &super::pore::Split, p: f64| 2.0 * p / (PI * 2.0 * s.radius * s.depth) / f_t;
+    let ratio = line(&brittle, brittle.initiation);
+    // The caps spread the load over a half-angle between 0 (a line load) and asin(0.15 + r/R)
+    // (the outer edges of their elements): the centre then carries 1 down to this share of 2P/(πDl).
+    let widest = arc_load_factor((0.15f64 + r / brittle.radius).asin());
+    let describe = |s: &super::pore::Split| {
+        format!(
+            "split starts at 2P/(πDl) = {:.4} f_t after {:.0} P-wave transits, {:.1} r from the centre, the centre σ_xx just before being {:.4} × 2P/(πDl); {} tension and {} shear breaks, {:.3} of the tension cracks within |x| < R/2; load still rising at the end of the run ({:.3} f_t: the crack stops where the caps make σ_xx compressive, the halves go on carrying the load)",
+            line(s, s.initiation),
+            s.initiation_time / transit,
+            s.initiation_distance / r,
+            s.centre_factor.unwrap_or(f64::NAN),
+            s.broken[0],
+            s.broken[1],
+            s.central,
+            line(s, s.peak),
+        )
+    };
+    let gfdl = fracture_energy * 2.0 * soft.radius * soft.depth;
+    let mut series = brittle.series.clone();
+    series.extend(soft.series.iter().filter(|(k, _)| k == "displacement" || k == "load").map(|(k, v)| (format!("{k}_softening"), v.clone())));
+    let started_at_centre = |s: &super::pore::Split| s.initiation_distance < 2.0 * r && s.broken[1] == 0;
+    let error = if started_at_centre(&brittle) && brittle.central >= 0.75 { (ratio - 1.0).abs() } else { f64::INFINITY };
+    Ok(result(
+        "wave.brazilian",
+        &format!(
+            "2P/(πDl) at the start of the split of a brittle elastic-wave Brazilian disc (R = 0.25 m, {} elements, frictionless caps over ±0.15 R, c = 10 f_t) over f_t; pass: within 5 % (the cap arc alone may put it up to {:.1} % above 1, Hondros), starting within 2 r of the centre, no shear breaks, ≥ 75 % of the tension cracks within |x| < R/2. Brittle: {}. Softening (G_f = {fracture_energy} J/m²): {}; crack energy booked {:.4} × G_f D l, dissipated by the interactions {:.4} × G_f D l (the crack does not run through: no full split)",
+            brittle.elements,
+            100.0 * (1.0 / widest - 1.0),
+            describe(&brittle),
+            describe(&soft),
+            soft.energy.fracture_dissipated / gfdl,
+            soft.energy.contact_dissipated / gfdl,
+        ),
+        "centre of a disc under diametral line loads P: σ_xx = 2P/(πDl) (Hertz); the link fails when σ₁ = f_t",
+        1.0,
+        ratio,
+        error,
+        0.05,
+        series,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -720,6 +803,10 @@ mod tests {
         assert!(10 * p.at_notch >= 9 * p.broken, "{} of {} at the notch", p.at_notch, p.broken);
     }
 
+    #[test]
+    fn wave_brazilian() {
+        check("wave.brazilian");
+    }
     #[test]
     fn wave_patch() {
         check("wave.patch");
