@@ -427,8 +427,8 @@ def _(r, ax):
     ax.legend()
 
 
-@plot("pore.brazilian")
-def _(r, ax):
+def _brazilian(r, ax, title):
+    """Load and broken links against the platen closure, and the crack map inset."""
     s = r["series"]
     ax.figure.set_size_inches(9, 4.2)
     ax.plot(s["displacement"] * 1e3, s["load"] / 1e3, label="load P")
@@ -437,7 +437,7 @@ def _(r, ax):
     twin = ax.twinx()
     twin.plot(s["displacement"] * 1e3, s["cracks"], "r", lw=1, label="broken links")
     twin.set_ylabel("broken links", color="r")
-    ax.set_title(f"σ_t,macro = 2P/πD = {r['measured'] / 1e6:.2f} MPa, link σ_t = {r['reference'] / 1e6:.2f} MPa")
+    ax.set_title(title)
     ax.set_xlim(0, 1.9 * s["displacement"].max() * 1e3)
     inset = ax.inset_axes([0.52, 0.02, 0.47, 0.96])
     inset.plot(s["element_x"], s["element_z"], ".", color="0.75", ms=2)
@@ -447,6 +447,24 @@ def _(r, ax):
     inset.set_aspect("equal")
     inset.set_axis_off()
     inset.legend(fontsize=7, loc="lower right")
+
+
+@plot("pore.brazilian")
+def _(r, ax):
+    _brazilian(r, ax, f"σ_t,macro = 2P/πD = {r['measured'] / 1e6:.2f} MPa, link σ_t = {r['reference'] / 1e6:.2f} MPa")
+
+
+@plot("wave.brazilian")
+def _(r, ax):
+    _brazilian(r, ax, f"Elastic-wave disc: the split starts at 2P/(πDl) = {r['measured']:.3f} f_t")
+    s = r["series"]
+    # P at which the line-load formula puts f_t at the centre, and the load that formula infers
+    # from the centre elements' σ_xx (f_t = 1 MPa, R = 0.25 m, l = 1 m).
+    line_load = np.pi * 0.25 * 1e6 / 1e3
+    ax.axhline(line_load, color="k", ls=":", lw=1, label="2P/(πDl) = f_t")
+    ax.plot(s["displacement"] * 1e3, s["centre_stress_xx"] * np.pi * 0.25 / 1e3, "--", lw=1, label="π R l σ_xx at the centre")
+    ax.plot(s["displacement_softening"] * 1e3, s["load_softening"] / 1e3, lw=1, label="load P, softening (G_f = 20 J/m²)")
+    ax.legend(fontsize=7, loc="upper left")
 
 
 def _rows_error(r, ax, what):
