@@ -462,7 +462,9 @@ def _(r, ax):
     # from the centre elements' σ_xx (f_t = 1 MPa, R = 0.25 m, l = 1 m).
     line_load = np.pi * 0.25 * 1e6 / 1e3
     ax.axhline(line_load, color="k", ls=":", lw=1, label="2P/(πDl) = f_t")
-    ax.plot(s["displacement"] * 1e3, s["centre_stress_xx"] * np.pi * 0.25 / 1e3, "--", lw=1, label="π R l σ_xx at the centre")
+    # Up to the first crack: after it the centre elements border the crack.
+    intact = s["cracks"] == 0
+    ax.plot(s["displacement"][intact] * 1e3, s["centre_stress_xx"][intact] * np.pi * 0.25 / 1e3, "--", lw=1, label="π R l σ_xx at the centre (until the first crack)")
     ax.plot(s["displacement_softening"] * 1e3, s["load_softening"] / 1e3, lw=1, label="load P, softening (G_f = 20 J/m²)")
     ax.legend(fontsize=7, loc="upper left")
 
