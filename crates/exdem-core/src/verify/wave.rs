@@ -1,5 +1,5 @@
 //! Verification of the elastic-wave interaction (Suzuki–Hakuno): patch test, two-disc check,
-//! momentum, energy, rigid rotation, free surface, fracture.
+//! momentum, energy, rigid rotation, free surface, fracture, Brazilian split.
 
 use std::f64::consts::PI;
 
@@ -743,7 +743,7 @@ fn brazilian() -> Result<CaseResult> {
     let widest = arc_load_factor((0.15f64 + r / brittle.radius).asin());
     let describe = |s: &super::pore::Split| {
         format!(
-            "split starts at 2P/(πDl) = {:.4} f_t after {:.0} P-wave transits, {:.1} r from the centre, the centre σ_xx just before being {:.4} × 2P/(πDl); {} tension and {} shear breaks, {:.3} of the tension cracks within |x| < R/2; load still rising at the end of the run ({:.3} f_t: the crack stops where the caps make σ_xx compressive, the halves go on carrying the load)",
+            "split starts at 2P/(πDl) = {:.4} f_t after {:.0} P-wave transits, {:.1} r from the centre, the centre σ_xx just before being {:.4} × 2P/(πDl); {} tension and {} shear breaks, {:.3} of the tension cracks within |x| < R/2; load still rising at the end of the run ({:.3} f_t: the crack stops short of the caps, where σ_xx falls and turns compressive, and the halves go on carrying the load)",
             line(s, s.initiation),
             s.initiation_time / transit,
             s.initiation_distance / r,
