@@ -494,8 +494,10 @@ def _(r, ax):
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:
+        # A bar inside a cell (|x|) would end it.
+        measures = r["measures"].replace("|", "\\|")
         rows.append(
-            f"| `{r['id']}` | {r['measures']} | {r['reference']:.6g} | {r['measured']:.6g} | {r['error']:.2e} | "
+            f"| `{r['id']}` | {measures} | {r['reference']:.6g} | {r['measured']:.6g} | {r['error']:.2e} | "
             f"{r['tolerance']:.1e} | {'pass' if r['passed'] else '**FAIL**'} |"
         )
     rows.append("")
