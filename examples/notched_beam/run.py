@@ -109,6 +109,9 @@ def main() -> int:
     peak = int(np.argmax(h["load"]))
     work = float(np.trapezoid(h["load"], h["deflection"]))
     ligament_area = (DEPTH - NOTCH) * thickness
+    broken = sim.link_state == 2
+    middle = sim.reference[sim.links].mean(axis=1)[:, 0]
+    near = np.abs(middle - 0.5 * sim.reference[:, 0].max() - 0.5 * sim.reference[:, 0].min()) < 0.05
     stats = {
         "elements": sim.n,
         "steps": sim.step_count,
@@ -126,7 +129,8 @@ def main() -> int:
         "gf_times_ligament_J": fracture_energy * ligament_area,
         "cracks_booked_over_gf_ligament": float(h["fracture_dissipated"][-1] / (fracture_energy * ligament_area)),
         "damping_dissipated_J": float(h["damping_dissipated"][-1]),
-        "broken_links": int((sim.link_state == 2).sum()),
+        "broken_links": int(broken.sum()),
+        "broken_links_within_5_cm_of_the_ligament": int((broken & near).sum()),
         "wall_time_s": wall,
     }
     draw(sim, h, stats, args.out / "notched_beam.png")
