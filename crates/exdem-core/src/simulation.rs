@@ -86,7 +86,11 @@ const NO_BC: u16 = u16::MAX;
 /// The velocity of a free dof after a half step `h` under `force`, with mass damping α and a
 /// boundary dashpot c taken implicitly (stable for any α, c).
 pub(crate) fn damped_velocity(old: f64, h: f64, m: f64, alpha: f64, dashpot: f64, force: f64) -> f64 {
-    let damp = 0.5 * h * (alpha + dashpot / m);
+    // The undamped dof (most of them) skips two divisions; the result is the same to the bit.
+    let damp = 0.5 * h * (alpha + if dashpot == 0.0 { 0.0 } else { dashpot / m });
+    if damp == 0.0 {
+        return old + h * force / m;
+    }
     (old * (1.0 - damp) + h * force / m) / (1.0 + damp)
 }
 
@@ -488,8 +492,10 @@ impl Simulation {
             let finite = p[0].is_finite() && p[1].is_finite() && v[0].is_finite() && v[1].is_finite() && e.angular_velocity[i].is_finite();
             !finite || (v[0] * v[0] + v[1] * v[1]) * dt * dt > e.radius[i] * e.radius[i]
         };
-        // The first offending element, whatever the thread count.
-        let Some(i) = (0..e.len()).into_par_iter().find_first(|&i| bad(i)) else {
+        // The first offending element, whatever the thread count; searched chunk by chunk, as a
+        // search element by element pays for its early stop on every element.
+        let chunks = e.len().div_ceil(KICK_CHUNK);
+        let Some(i) = (0..chunks).into_par_iter().find_map_first(|c| (c * KICK_CHUNK..e.len().min((c + 1) * KICK_CHUNK)).find(|&i| bad(i))) else {
             return Ok(());
         };
         let v = e.velocity[i];
