@@ -101,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     problem = a.problem if a.problem == "peer_hex_dem" else f"{a.problem}:{a.gradient}"
     for n, steps in zip(a.sizes, a.steps):
         for t in a.threads:
-            env = dict(os.environ, RAYON_NUM_THREADS=str(t))
+            # One BLAS thread: numpy's idle BLAS threads otherwise spin beside the timed loop.
+            env = dict(os.environ, RAYON_NUM_THREADS=str(t), OPENBLAS_NUM_THREADS="1")
             out = subprocess.run([sys.executable, "-m", "exdem.bench", "--one", problem, str(n), str(steps)], env=env, capture_output=True, text=True, check=True)
             row = json.loads(out.stdout)
             if a.json:
