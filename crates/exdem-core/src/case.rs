@@ -8,14 +8,15 @@ use serde::Deserialize;
 use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription, TimeFunction};
 use crate::error::{Error, Result};
 use crate::free_field::FreeFieldBoundary;
-use crate::geom::Wall;
+use crate::geom::{add, dot, norm, perp, scale, sub, Wall};
 use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, FailureCriterion, ForceForm, Gradient, PaperModulus};
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
 use crate::laws::pore_springs::{calibrate, ElasticConstants, PoreSpringParams, PoreSprings};
+use crate::laws::embedded_bars::{self, Bar, BondLaw, EmbeddedBars};
 use crate::laws::Breakage;
 use crate::laws::reinforcement::{BarSteel, Reinforcement};
 use crate::laws::Interaction;
-use crate::material::{Material, Plane};
+use crate::material::{Crushing, Material, Plane};
 use crate::members::{Layout, Member};
 use crate::model::{dof, Links, Model};
 use crate::packing::{self, Disc, Lattice, Polygon, RadiusDistribution, RandomSpec};
@@ -33,6 +34,8 @@ pub struct CaseFile {
     pub region: Vec<RegionSpec>,
     #[serde(default)]
     pub member: Vec<MemberSpec>,
+    #[serde(default)]
+    pub bars: Vec<BarsSpec>,
     #[serde(default)]
     pub wall: Vec<WallSpec>,
     #[serde(default)]
@@ -124,6 +127,26 @@ pub struct MaterialSpec {
     pub tensile_strength: f64,
     #[serde(default)]
     pub damping_ratio: f64,
+    /// f_c (Pa): crushing in compression with the elastic-wave law (see `material::Crushing`).
+    pub compressive_strength: Option<f64>,
+    #[serde(default = "peak_strain")]
+    pub peak_strain: f64,
+    /// G_c (J/m²); default 8.8 √f_c N/mm (Nakamura & Higai 2001).
+    pub crushing_energy: Option<f64>,
+    #[serde(default = "residual_strength")]
+    pub residual_strength: f64,
+}
+
+fn peak_strain() -> f64 {
+    2e-3
+}
+fn residual_strength() -> f64 {
+    0.1
+}
+
+/// G_c = 8.8 √f_c N/mm (f_c in MPa), Nakamura & Higai's fit to compression tests, in J/m².
+pub fn default_crushing_energy(strength: f64) -> f64 {
+    8.8e3 * (strength / 1e6).sqrt()
 }
 
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
@@ -218,11 +241,12 @@ pub struct LawsSpec {
     pub elastic_wave: Option<ElasticWaveSpec>,
     pub pore_springs: Option<PoreSpringsSpec>,
     pub reinforcement: Option<ReinforcementSpec>,
+    pub bars: Option<BarsLawSpec>,
 }
 
 impl Default for LawsSpec {
     fn default() -> Self {
-        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), elastic_wave: None, pore_springs: None, reinforcement: None }
+        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), elastic_wave: None, pore_springs: None, reinforcement: None, bars: None }
     }
 }
 
@@ -289,6 +313,83 @@ pub struct ReinforcementSpec {
     #[serde(default = "steel_hardening")]
     pub hardening: f64,
     pub rupture_strain: f64,
+}
+
+/// Embedded reinforcement of one member (laws/embedded_bars.rs): longitudinal bars on both faces
+/// at `cover` from them, and transverse bars (stirrup legs) across the section every `spacing`,
+/// inside the concrete of `region`. Groups `<name>.start` and `<name>.end` hold the longitudinal
+/// bars' end nodes (fix `.start` to anchor the bars in a foundation), `<name>` all its nodes.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct BarsSpec {
+    pub name: String,
+    pub region: String,
+    /// The member's centreline [[x, z], ...].
+    pub axis: Vec<[f64; 2]>,
+    /// Section depth across the axis (m).
+    pub depth: f64,
+    /// From each face to the centre of its longitudinal bars (m).
+    pub cover: f64,
+    pub longitudinal: Option<BarSizeSpec>,
+    pub transverse: Option<StirrupSpec>,
+    /// Node spacing along the bars (m); default the host region's element diameter.
+    pub node_spacing: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct BarSizeSpec {
+    /// Steel area of one face's bars in the model depth (m²).
+    pub area: f64,
+    pub diameter: f64,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct StirrupSpec {
+    /// Steel area of one layer of legs in the model depth (m²).
+    pub area: f64,
+    pub diameter: f64,
+    pub spacing: f64,
+}
+
+/// Steel and bond of the `[[bars]]`.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct BarsLawSpec {
+    #[serde(rename = "E", default = "steel_modulus")]
+    pub e: f64,
+    pub yield_stress: f64,
+    #[serde(default = "steel_hardening")]
+    pub hardening: f64,
+    pub rupture_strain: f64,
+    /// Base of the rupture strain (m); default 0.2 m, the gauge of a bar tensile test.
+    #[serde(default = "gauge_length")]
+    pub gauge_length: f64,
+    #[serde(default = "steel_density")]
+    pub density: f64,
+    #[serde(default)]
+    pub bond: BondSpec,
+}
+
+/// The bond–slip envelope; unset values follow fib Model Code 2010 (pull-out, good bond) from
+/// the host concrete's compressive strength.
+#[derive(Deserialize, Debug, Clone, Copy, Default)]
+#[serde(deny_unknown_fields)]
+pub struct BondSpec {
+    pub tau_max: Option<f64>,
+    pub s1: Option<f64>,
+    pub s2: Option<f64>,
+    pub s3: Option<f64>,
+    pub alpha: Option<f64>,
+    pub tau_f: Option<f64>,
+}
+
+fn gauge_length() -> f64 {
+    0.2
+}
+fn steel_density() -> f64 {
+    7850.0
 }
 
 fn steel_modulus() -> f64 {
@@ -951,6 +1052,154 @@ fn add_members(specs: &[MemberSpec], model: &mut Model, first_region: usize, mat
     Ok(bars)
 }
 
+/// Nodes of the `[[bars]]` along their polylines, as elements of region `first_region + k`,
+/// with their host triangles; groups `<name>`, `<name>.start`, `<name>.end`.
+fn place_bars(specs: &[BarsSpec], law: &BarsLawSpec, model: &mut Model, region_names: &[&str], first_region: usize) -> Result<Vec<Bar>> {
+    unique("bars", specs.iter().map(|b| b.name.as_str()))?;
+    let mut bars = Vec::new();
+    for (k, spec) in specs.iter().enumerate() {
+        let at = format!("bars[{}]", spec.name);
+        let host_region = lookup(format!("{at}.region"), &spec.region, region_names)? as u32;
+        if spec.axis.len() < 2 {
+            return Err(Error::input(format!("{at}.axis"), format!("{} points", spec.axis.len()), "an axis needs at least two points"));
+        }
+        finite_all(&format!("{at}.axis"), &spec.axis.concat())?;
+        let depth = positive(format!("{at}.depth"), spec.depth)?;
+        if !(spec.cover > 0.0 && spec.cover < 0.5 * depth) {
+            return Err(Error::input(format!("{at}.cover"), spec.cover, format!("must be > 0 and less than half the depth ({})", 0.5 * depth)));
+        }
+        let e = &model.elements;
+        let candidate: Vec<bool> = (0..e.len()).map(|i| e.region[i] == host_region && !e.bar_node[i]).collect();
+        let diameter = 2.0 * (0..e.len()).filter(|&i| candidate[i]).map(|i| e.radius[i]).fold(0.0, f64::max);
+        let spacing = match spec.node_spacing {
+            Some(s) => positive(format!("{at}.node_spacing"), s)?,
+            None => diameter,
+        };
+        // Polylines: the two faces' bars along the axis, then each stirrup layer across it.
+        let mut lines: Vec<(Vec<[f64; 2]>, f64, f64, &str)> = Vec::new();
+        let offset = 0.5 * depth - spec.cover;
+        let pieces: Vec<([f64; 2], [f64; 2])> = spec.axis.windows(2).map(|w| (w[0], w[1])).collect();
+        for (p, q) in &pieces {
+            if norm(sub(*q, *p)) == 0.0 {
+                return Err(Error::input(format!("{at}.axis"), format!("{p:?}"), "two consecutive points coincide"));
+            }
+        }
+        let normal_of = |(p, q): &([f64; 2], [f64; 2])| {
+            let d = sub(*q, *p);
+            perp(scale(d, 1.0 / norm(d)))
+        };
+        if let Some(l) = spec.longitudinal {
+            positive(format!("{at}.longitudinal.area"), l.area)?;
+            positive(format!("{at}.longitudinal.diameter"), l.diameter)?;
+            for side in [-1.0, 1.0] {
+                // Offset polyline: each point moved along the mean normal of its pieces.
+                let points = (0..spec.axis.len())
+                    .map(|m| {
+                        let n = match (m.checked_sub(1).map(|a| normal_of(&pieces[a])), pieces.get(m).map(normal_of)) {
+                            (Some(a), Some(b)) => {
+                                let mean = add(a, b);
+                                scale(mean, 1.0 / dot(mean, a))
+                            }
+                            (Some(a), None) | (None, Some(a)) => a,
+                            (None, None) => unreachable!("an axis has at least two points"),
+                        };
+                        add(spec.axis[m], scale(n, side * offset))
+                    })
+                    .collect();
+                lines.push((points, l.area, l.diameter, "longitudinal"));
+            }
+        }
+        if let Some(t) = spec.transverse {
+            positive(format!("{at}.transverse.area"), t.area)?;
+            positive(format!("{at}.transverse.diameter"), t.diameter)?;
+            let pitch = positive(format!("{at}.transverse.spacing"), t.spacing)?;
+            for piece in &pieces {
+                let (p, q) = *piece;
+                let length = norm(sub(q, p));
+                let (dir, n) = (scale(sub(q, p), 1.0 / length), normal_of(piece));
+                let layers = (length / pitch).floor() as usize;
+                if layers > 100_000 {
+                    return Err(Error::input(format!("{at}.transverse.spacing"), pitch, format!("gives {layers} stirrup layers; at most 100000")));
+                }
+                for m in 0..layers {
+                    let c = add(p, scale(dir, (m as f64 + 0.5) * length / layers as f64));
+                    lines.push((vec![add(c, scale(n, -offset)), add(c, scale(n, offset))], t.area, t.diameter, "transverse"));
+                }
+            }
+        }
+        if lines.is_empty() {
+            return Err(Error::input(format!("{at}.longitudinal"), "(missing)", "give longitudinal bars, transverse bars or both"));
+        }
+        let (mut all, mut start, mut end) = (Vec::new(), Vec::new(), Vec::new());
+        for (points, area, bar_diameter, kind) in lines {
+            let mut positions = vec![points[0]];
+            for w in points.windows(2) {
+                let length = norm(sub(w[1], w[0]));
+                let count = ((length / spacing).ceil() as usize).max(1);
+                if count > 1_000_000 {
+                    return Err(Error::input(format!("{at}.node_spacing"), spacing, format!("gives {count} nodes on one bar; at most 1000000")));
+                }
+                positions.extend((1..=count).map(|m| add(w[0], scale(sub(w[1], w[0]), m as f64 / count as f64))));
+            }
+            let hosts = positions
+                .iter()
+                .map(|&p| {
+                    embedded_bars::host_triangle(model, &candidate, p).ok_or_else(|| {
+                        Error::input(format!("{at}.axis"), format!("{kind} bar node at ({:.4}, {:.4})", p[0], p[1]), format!("lies outside the concrete of region {}; check the axis, depth and cover", spec.region))
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let first = model.elements.len() as u32;
+            for (m, &p) in positions.iter().enumerate() {
+                let share = 0.5 * (if m > 0 { norm(sub(p, positions[m - 1])) } else { 0.0 } + positions.get(m + 1).map_or(0.0, |&q| norm(sub(q, p))));
+                // Mass ρ_s A_s L_k; the area argument is per model depth.
+                let mat = model.elements.material[hosts[m].0[0] as usize];
+                model.elements.push(p, 0.5 * bar_diameter, area * share / model.depth, mat, (first_region + k) as u32, law.density, model.depth);
+                let i = model.elements.len() - 1;
+                model.elements.bar_node[i] = true;
+            }
+            let nodes: Vec<u32> = (first..model.elements.len() as u32).collect();
+            if kind == "longitudinal" {
+                start.push(first);
+                end.push(*nodes.last().unwrap_or(&first));
+            }
+            all.extend(nodes.iter().copied());
+            bars.push(Bar { nodes, area, diameter: bar_diameter, hosts });
+        }
+        model.groups.add(&spec.name, all)?;
+        // Bar nodes have no links: their rows of the links' CSR are empty.
+        let links = &mut model.links;
+        let last = links.offset.last().copied().unwrap_or(0);
+        links.offset.resize(model.elements.len() + 1, last);
+        if !start.is_empty() {
+            model.groups.add(&format!("{}.start", spec.name), start)?;
+            model.groups.add(&format!("{}.end", spec.name), end)?;
+        }
+    }
+    Ok(bars)
+}
+
+/// The bond envelope: given values, the rest from fib Model Code 2010 with the host's f_c.
+fn bond_law(spec: &BondSpec, compressive_strength: Option<f64>) -> Result<BondLaw> {
+    let defaults = match (compressive_strength, spec.tau_max) {
+        (Some(fc), _) => BondLaw::model_code_2010(fc),
+        (None, Some(tau)) => BondLaw { tau_f: 0.4 * tau, ..BondLaw::model_code_2010((tau / 2.5e6).powi(2) * 1e6) },
+        (None, None) => {
+            return Err(Error::input("laws.bars.bond.tau_max", "(missing)", "give tau_max, or the host concrete's compressive_strength for the Model Code 2010 bond"));
+        }
+    };
+    let law = BondLaw {
+        tau_max: spec.tau_max.unwrap_or(defaults.tau_max),
+        s1: spec.s1.unwrap_or(defaults.s1),
+        s2: spec.s2.unwrap_or(defaults.s2),
+        s3: spec.s3.unwrap_or(defaults.s3),
+        alpha: spec.alpha.unwrap_or(defaults.alpha),
+        tau_f: spec.tau_f.unwrap_or(0.4 * spec.tau_max.unwrap_or(defaults.tau_max)),
+    };
+    law.validate().map_err(|m| keyed_error("laws.bars.bond", "tau_max", &m))?;
+    Ok(law)
+}
+
 /// Drop the links no link law carries when the link laws are limited to some regions: such a
 /// link would only hide its pair from contact (e.g. a footing resting on the soil touches it
 /// through the element springs). `scopes` has one entry per link law: `None` when the law is
@@ -1031,7 +1280,16 @@ impl CaseFile {
                     cohesion: m.cohesion,
                     tensile_strength: m.tensile_strength,
                     damping_ratio: m.damping_ratio,
+                    crushing: m.compressive_strength.map(|fc| Crushing {
+                        strength: fc,
+                        peak_strain: m.peak_strain,
+                        fracture_energy: m.crushing_energy.unwrap_or_else(|| default_crushing_energy(fc)),
+                        residual: m.residual_strength,
+                    }),
                 };
+                if m.compressive_strength.is_none() && m.crushing_energy.is_some() {
+                    return Err(Error::input(format!("material[{}].crushing_energy", m.name), m.crushing_energy.unwrap_or_default(), "crushing needs compressive_strength (f_c)"));
+                }
                 mat.validate(&format!("material[{}]", m.name)).map(|_| mat)
             })
             .collect::<Result<_>>()?;
@@ -1133,6 +1391,13 @@ impl CaseFile {
         let wave_scope = wave_law.map(|ew| scope("laws.elastic_wave.regions", &ew.regions)).transpose()?;
         let pore_scope = pore_springs.map(|ps| scope("laws.pore_springs.regions", &ps.regions)).transpose()?;
         keep_carried_links(&mut model, &[wave_scope.clone(), pore_scope.clone()]);
+        // Bar nodes come after the links, so that they take none.
+        let embedded = match (&self.laws.bars, self.bars.is_empty()) {
+            (Some(law), false) => Some((law, place_bars(&self.bars, law, &mut model, &region_names, self.region.len() + self.member.len())?)),
+            (None, false) => return Err(Error::input("laws.bars", "(missing)", "[[bars]] need their steel in [laws.bars] (yield_stress, rupture_strain)")),
+            (Some(_), true) => return Err(Error::input("laws.bars", "given", "no [[bars]] table places any bar")),
+            (None, true) => None,
+        };
 
         let rmin = model.elements.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let mut laws: Vec<Box<dyn Interaction>> = Vec::new();
@@ -1197,6 +1462,16 @@ impl CaseFile {
             (None, false) => return Err(Error::input("laws.reinforcement", "(missing)", "members with bar_area need the bars' steel in [laws.reinforcement]")),
             (Some(_), true) => return Err(Error::input("laws.reinforcement", "given", "no [[member]] has a bar_area: there are no bars")),
             (None, true) => {}
+        }
+        if let Some((law, bars)) = embedded {
+            let steel = BarSteel { youngs_modulus: law.e, yield_stress: law.yield_stress, hardening: law.hardening, rupture_strain: law.rupture_strain };
+            steel.validate().map_err(|m| keyed_error("laws.bars", "E", &m))?;
+            positive("laws.bars.gauge_length".into(), law.gauge_length)?;
+            positive("laws.bars.density".into(), law.density)?;
+            // The bond of the concrete the first bar sits in: its f_c gives the Model Code defaults.
+            let host = bars.first().map(|b| b.hosts[0].0[0] as usize).unwrap_or(0);
+            let bond = bond_law(&law.bond, model.material_of(host).crushing.map(|c| c.strength))?;
+            laws.push(Box::new(EmbeddedBars::new(&model, steel, bond, law.gauge_length, &bars)));
         }
         if laws.is_empty() {
             return Err(Error::input("laws", "none enabled", "enable at least one interaction law (laws.element_springs, laws.elastic_wave, laws.pore_springs)"));
@@ -1632,6 +1907,81 @@ steps = 1
         assert!(msg.starts_with("material[clay].nu"), "{msg}");
         let msg = CaseFile::from_toml(&frame_on_soil("regions = [\"lft\"]")).unwrap().prepare().err().unwrap().to_string();
         assert!(msg.starts_with("laws.pore_springs.regions") && msg.contains("did you mean `left`"), "{msg}");
+    }
+
+    /// A 2 m × 0.3 m beam of the elastic-wave law with embedded bars.
+    const RC_BEAM: &str = r#"
+[model]
+plane = "stress"
+depth = 0.3
+gravity = [0, 0]
+[[material]]
+name = "concrete"
+E = 3e10
+nu = 0.2
+rho = 2400
+compressive_strength = 30e6
+[[region]]
+name = "beam"
+material = "concrete"
+packing = "hexagonal"
+radius = 0.025
+rectangle = [0, 0, 2, 0.3]
+[links]
+gap_tolerance = 0.01
+[laws.element_springs]
+linked_pairs = "skip"
+[laws.elastic_wave]
+[[bars]]
+name = "rebar"
+region = "beam"
+axis = [[0, 0.15], [2, 0.15]]
+depth = 0.3
+cover = 0.04
+longitudinal = { area = 6e-4, diameter = 0.016 }
+transverse = { area = 1e-4, diameter = 0.008, spacing = 0.2 }
+[laws.bars]
+yield_stress = 5e8
+rupture_strain = 0.1
+[[stage]]
+name = "s"
+steps = 1
+"#;
+
+    #[test]
+    fn embedded_bars_get_nodes_hosts_and_groups_and_no_contact() {
+        let p = CaseFile::from_toml(RC_BEAM).unwrap().prepare().unwrap();
+        let m = &p.sim.model;
+        let nodes = m.groups.get("rebar").unwrap();
+        assert!(nodes.iter().all(|&i| m.elements.bar_node[i as usize]));
+        assert_eq!(m.groups.get("rebar.start").unwrap().len(), 2);
+        // Two longitudinal bars at z = 0.04 and 0.26, and ten stirrup layers across.
+        let at = |z: f64| nodes.iter().filter(|&&i| (m.elements.reference[i as usize][1] - z).abs() < 1e-9).count();
+        assert!(at(0.04) >= 41 && at(0.26) >= 41, "{} {}", at(0.04), at(0.26));
+        assert!(m.links.pairs.iter().all(|p| p.iter().all(|&i| !m.elements.bar_node[i as usize])));
+        let bars = p.sim.laws.iter().find_map(|l| l.embedded_bars()).unwrap();
+        assert_eq!(bars.segment_forces().len(), nodes.len() - 2 - 10);
+        // The bars' nodes are lighter than the concrete, but the step stays that of the concrete.
+        assert!(p.sim.dt > 0.2 * p.critical.dt_cfl, "dt {} vs CFL {}", p.sim.dt, p.critical.dt_cfl);
+    }
+
+    #[test]
+    fn bad_bar_input_names_the_field() {
+        let error = |from: &str, to: &str| CaseFile::from_toml(&RC_BEAM.replacen(from, to, 1)).unwrap().prepare().err().unwrap().to_string();
+        let msg = error("cover = 0.04", "cover = 0.2");
+        assert!(msg.starts_with("bars[rebar].cover"), "{msg}");
+        let msg = error("spacing = 0.2", "spacing = 0");
+        assert!(msg.starts_with("bars[rebar].transverse.spacing"), "{msg}");
+        let msg = error("axis = [[0, 0.15], [2, 0.15]]", "axis = [[0, 1.15], [2, 1.15]]");
+        assert!(msg.starts_with("bars[rebar].axis") && msg.contains("outside the concrete"), "{msg}");
+        let msg = error("region = \"beam\"\naxis", "region = \"bean\"\naxis");
+        assert!(msg.starts_with("bars[rebar].region"), "{msg}");
+        let msg = error("[laws.bars]\nyield_stress = 5e8\nrupture_strain = 0.1\n", "");
+        assert!(msg.starts_with("laws.bars"), "{msg}");
+        let msg = error("compressive_strength = 30e6\n", "");
+        assert!(msg.starts_with("laws.bars.bond.tau_max"), "{msg}");
+        let msg = error("compressive_strength = 30e6\n", "compressive_strength = 30e6\npeak_strain = 1e-4\n");
+        assert!(msg.starts_with("material[concrete].peak_strain"), "{msg}");
     }
 
     #[test]

@@ -33,6 +33,9 @@ pub struct Elements {
     pub region: Vec<u32>,
     /// Prescribed degrees of freedom, `dof::X | dof::Z | dof::ROT`.
     pub prescribed: Vec<u8>,
+    /// A node of an embedded bar (`laws::embedded_bars`): it moves like any element but takes no
+    /// contact, no link and no cell of the packing.
+    pub bar_node: Vec<bool>,
 }
 
 impl Elements {
@@ -59,6 +62,7 @@ impl Elements {
         self.material.push(material);
         self.region.push(region);
         self.prescribed.push(0);
+        self.bar_node.push(false);
     }
 
     pub fn displacement(&self, i: usize) -> Vec2 {

@@ -113,7 +113,8 @@ fn surface_clip(cell: &Cell, area: f64) -> Cell {
 /// the element's tributary area (a surface element) is closed by `surface_clip`.
 fn cells(e: &Elements, inside: &[bool]) -> Vec<Cell> {
     let n = e.len();
-    let pairs = crate::contact::pairs_within(&e.reference, &e.radius, |ri, rj| ri + rj);
+    let mut pairs = crate::contact::pairs_within(&e.reference, &e.radius, |ri, rj| ri + rj);
+    pairs.retain(|&[i, j]| !e.bar_node[i as usize] && !e.bar_node[j as usize]);
     let mut near: Vec<Vec<u32>> = vec![Vec::new(); n];
     for &[i, j] in &pairs {
         if inside[i as usize] && inside[j as usize] {

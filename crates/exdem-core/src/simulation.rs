@@ -72,7 +72,7 @@ impl Energy {
 pub struct CriticalStep {
     /// √ of the largest eigenvalue of M⁻¹K from power iteration (rad/s).
     pub omega_power: f64,
-    /// √(2 k_max / m_min): one stiffest pair of the lightest elements, a bound before contacts form.
+    /// max √(2k/m) over the laws' stiffest pairs and lightest elements, a bound before contacts form.
     pub omega_pair: f64,
     pub iterations: usize,
     /// 2 / max(ω_power, ω_pair) (s), before the safety factor.
@@ -610,9 +610,7 @@ impl Simulation {
             }
         }
         let omega_power = lambda.max(0.0).sqrt();
-        let kmax = self.laws.iter().map(|l| l.max_pair_stiffness(&self.model)).fold(0.0, f64::max);
-        let m_min = e.mass.iter().cloned().fold(f64::INFINITY, f64::min);
-        let omega_pair = (2.0 * kmax / m_min).sqrt();
+        let omega_pair = self.laws.iter().map(|l| l.pair_frequency_squared(&self.model)).fold(0.0, f64::max).sqrt();
         let omega = omega_power.max(omega_pair);
         let d_min = 2.0 * e.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let vp = self.model.materials.iter().map(|m| m.p_wave_speed(self.model.plane)).fold(0.0, f64::max);

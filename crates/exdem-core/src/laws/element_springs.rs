@@ -183,6 +183,10 @@ impl ElementSprings {
         }
         let (old_pairs, old_walls) = (std::mem::take(&mut self.list.pairs), std::mem::take(&mut self.list.wall_pairs));
         self.list.rebuild(&e.position, &e.radius, &model.walls);
+        if e.bar_node.iter().any(|&b| b) {
+            self.list.pairs.retain(|&[i, j]| !e.bar_node[i as usize] && !e.bar_node[j as usize]);
+            self.list.wall_pairs.retain(|&[_, i]| !e.bar_node[i as usize]);
+        }
         self.shear = Self::remap(&old_pairs, &self.shear, &self.list.pairs);
         self.wall_shear = Self::remap(&old_walls, &self.wall_shear, &self.list.wall_pairs);
         self.results = vec![PairResult::default(); self.list.pairs.len()];

@@ -3,6 +3,7 @@
 //! stiffness (for the critical time step). The integrator never knows which laws it runs.
 
 pub mod elastic_wave;
+pub mod embedded_bars;
 pub mod element_springs;
 pub mod pore_springs;
 pub mod reinforcement;
@@ -72,6 +73,14 @@ pub trait Interaction: Send {
     }
     /// The stiffest spring a single pair can have (N/m): bounds the time step before any contact exists.
     fn max_pair_stiffness(&self, model: &Model) -> f64;
+    /// max 2k/m over the pairs this law joins (rad²/s²): the pair bound of the time step. By
+    /// default the stiffest pair on the lightest element that is not a bar node (bar nodes are
+    /// light, and only the bar law joins them).
+    fn pair_frequency_squared(&self, model: &Model) -> f64 {
+        let e = &model.elements;
+        let lightest = (0..e.len()).filter(|&i| !e.bar_node[i]).map(|i| e.mass[i]).fold(f64::INFINITY, f64::min);
+        2.0 * self.max_pair_stiffness(model) / lightest
+    }
     /// Append the lines this law draws (contacts, links).
     fn lines(&self, out: &mut LineSet);
     /// Called when walls are switched on or off.
@@ -83,6 +92,10 @@ pub trait Interaction: Send {
     fn links_changed(&mut self, _model: &Model) {}
     /// Per-element fields this law computes (e.g. strain, stress), for output.
     fn element_fields(&self, _out: &mut Vec<(String, Vec<f64>)>) {}
+    /// The embedded bars, if this law is theirs (bar forces, slips and states for output).
+    fn embedded_bars(&self) -> Option<&embedded_bars::EmbeddedBars> {
+        None
+    }
 }
 
 /// How links break.

@@ -52,18 +52,18 @@ impl BarSteel {
 
 /// One bar's state: plastic strain, whether it is yielding now, whether it ruptured.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct BarState {
-    plastic: f64,
-    yielding: bool,
-    ruptured: bool,
+pub(crate) struct BarState {
+    pub(crate) plastic: f64,
+    pub(crate) yielding: bool,
+    pub(crate) ruptured: bool,
     /// Axial force (tension positive), current length and direction, for output and stiffness.
-    force: f64,
-    rho: f64,
-    normal: Vec2,
+    pub(crate) force: f64,
+    pub(crate) rho: f64,
+    pub(crate) normal: Vec2,
 }
 
 /// Stress update of one bar at total strain `strain` (return mapping); returns σ.
-fn update(steel: &BarSteel, s: &mut BarState, strain: f64) -> f64 {
+pub(crate) fn steel_stress(steel: &BarSteel, s: &mut BarState, strain: f64) -> f64 {
     if s.ruptured || strain >= steel.rupture_strain {
         s.ruptured = true;
         s.yielding = false;
@@ -136,7 +136,7 @@ impl Interaction for Reinforcement {
             let d = sub(e.position[j], e.position[i]);
             let rho = norm(d);
             let s = &mut self.state[k];
-            let sigma = update(&self.steel, s, rho / self.length[k] - 1.0);
+            let sigma = steel_stress(&self.steel, s, rho / self.length[k] - 1.0);
             s.force = sigma * self.area[k];
             s.rho = rho;
             s.normal = scale(d, 1.0 / rho);
@@ -197,27 +197,27 @@ mod tests {
         let mut s = BarState::default();
         let ey = 2e-3;
         // Elastic.
-        assert!((update(&st, &mut s, 1e-3) - 2e8).abs() < 1e-3 && !s.yielding);
+        assert!((steel_stress(&st, &mut s, 1e-3) - 2e8).abs() < 1e-3 && !s.yielding);
         // Hardening branch: σ = f_y + E_t (ε − ε_y).
-        let sigma = update(&st, &mut s, 0.01);
+        let sigma = steel_stress(&st, &mut s, 0.01);
         assert!((sigma - (4e8 + 0.01 * 2e11 * (0.01 - ey))).abs() < 1.0, "{sigma}");
         // Unloading is elastic with E_s.
-        let back = update(&st, &mut s, 0.009);
+        let back = steel_stress(&st, &mut s, 0.009);
         assert!((sigma - back - 2e11 * 1e-3).abs() < 1.0 && !s.yielding);
         // Reverse yield after a stress range of 2 f_y (kinematic hardening, Bauschinger effect):
         // at ε = 0.01 − 2 f_y/E_s = 0.006.
         let (mut before, mut after) = (s, s);
-        update(&st, &mut before, 0.0061);
-        update(&st, &mut after, 0.0059);
+        steel_stress(&st, &mut before, 0.0061);
+        steel_stress(&st, &mut after, 0.0059);
         assert!(!before.yielding && after.yielding);
-        update(&st, &mut s, 0.0);
+        steel_stress(&st, &mut s, 0.0);
         // Compression yields like tension.
         let mut c = BarState::default();
-        assert!((update(&st, &mut c, -0.01) + 4e8 + 0.01 * 2e11 * (0.01 - ey)).abs() < 1.0);
+        assert!((steel_stress(&st, &mut c, -0.01) + 4e8 + 0.01 * 2e11 * (0.01 - ey)).abs() < 1.0);
         // Rupture at the rupture strain, and never carries force again.
-        assert_eq!(update(&st, &mut s, 0.05), 0.0);
+        assert_eq!(steel_stress(&st, &mut s, 0.05), 0.0);
         assert!(s.ruptured);
-        assert_eq!(update(&st, &mut s, 0.0), 0.0);
+        assert_eq!(steel_stress(&st, &mut s, 0.0), 0.0);
     }
 
     #[test]

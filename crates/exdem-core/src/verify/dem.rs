@@ -32,6 +32,7 @@ fn material(friction_angle: f64, damping_ratio: f64) -> Material {
         cohesion: 0.0,
         tensile_strength: 0.0,
         damping_ratio,
+        crushing: None,
     }
 }
 

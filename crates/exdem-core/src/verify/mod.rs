@@ -8,6 +8,8 @@ pub mod wave;
 pub mod wave_speed;
 pub mod members;
 pub mod pore;
+pub mod section;
+pub mod rc;
 
 use crate::error::Result;
 
@@ -42,6 +44,7 @@ pub fn registry() -> Vec<Case> {
     cases.extend(free_field::cases());
     cases.extend(pore::cases());
     cases.extend(members::cases());
+    cases.extend(rc::cases());
     cases
 }
 

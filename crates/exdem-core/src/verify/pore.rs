@@ -34,6 +34,7 @@ pub(crate) fn material(e: f64, nu: f64, rho: f64) -> Material {
         cohesion: 2e6,
         tensile_strength: 1e6,
         damping_ratio: 0.0,
+        crushing: None,
     }
 }
 

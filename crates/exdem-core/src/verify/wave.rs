@@ -40,6 +40,7 @@ pub(crate) fn material(nu: f64) -> Material {
         cohesion: 0.0,
         tensile_strength: 0.0,
         damping_ratio: 0.0,
+        crushing: None,
     }
 }
 

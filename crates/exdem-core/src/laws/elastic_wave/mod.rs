@@ -169,6 +169,11 @@ pub struct ElasticWave {
     young: Vec<f64>,
     /// Elements whose b, a and stress are held at zero (the paper's boundary element in eq. 9).
     held: Vec<bool>,
+    /// Crushing of each element's material (see `material::Crushing`), its crack band √A_i, and
+    /// κ_i, the largest compressive strain it has reached; empty when no material crushes.
+    crushing: Vec<Option<crate::material::Crushing>>,
+    band: Vec<f64>,
+    crushed: Vec<f64>,
     work: Work,
     /// u_i = x_i − X_i of the last force evaluation, and X_i (for the energy).
     displacement: Vec<Vec2>,
@@ -238,6 +243,42 @@ fn mohr_circle(s: [f64; 3]) -> (f64, f64) {
 fn below_strength(a: [f64; 2], b: [f64; 2], tensile: f64, cohesion: f64) -> bool {
     let margin = 1.0 - 1e-12;
     0.5 * (a[0] + b[0]) < margin * tensile && 0.5 * (a[1] + b[1]) < margin * cohesion
+}
+
+/// The stress [xx, zz, xz] with its compressive principal stresses scaled by `retained` (1 − d).
+fn crushed_stress(sig: [f64; 3], retained: f64) -> [f64; 3] {
+    if retained >= 1.0 {
+        return sig;
+    }
+    let (centre, radius) = mohr_circle(sig);
+    let keep = |p: f64| if p < 0.0 { retained * p } else { p };
+    let (p1, p2) = (keep(centre + radius), keep(centre - radius));
+    let (c, r) = (0.5 * (p1 + p2), 0.5 * (p1 - p2));
+    if radius == 0.0 {
+        return [c, c, 0.0];
+    }
+    let k = r / radius;
+    [c + k * (sig[0] - centre), c + k * (sig[1] - centre), k * sig[2]]
+}
+
+/// The polar rotation (cos, sin) of F = I + H and the strain U − I in its frame, [xx, zz, xz].
+#[inline(always)]
+fn polar(h: [f64; 4]) -> ([f64; 2], [f64; 3]) {
+    // tan θ = (F_zx − F_xz) / (F_xx + F_zz) makes Rᵀ F symmetric.
+    let (y, x) = (h[2] - h[1], 2.0 + h[0] + h[3]);
+    let norm = (x * x + y * y).sqrt();
+    let (c, s) = (x / norm, y / norm);
+    // U = Rᵀ F − I, symmetric by construction of θ; computed from H to keep small strains exact.
+    let uxx = c * h[0] + s * h[2] + (c - 1.0);
+    let uzz = -s * h[1] + c * h[3] + (c - 1.0);
+    let uxz = 0.5 * ((c * h[1] + s * (1.0 + h[3])) + (-s * (1.0 + h[0]) + c * h[2]));
+    ([c, s], [uxx, uzz, uxz])
+}
+
+/// The least principal value of a symmetric [xx, zz, xz].
+fn least_principal(s: [f64; 3]) -> f64 {
+    let (centre, radius) = mohr_circle(s);
+    centre - radius
 }
 
 /// R T Rᵀ for a symmetric T = [xx, zz, xz], R the rotation by (cos, sin).
@@ -320,6 +361,9 @@ impl ElasticWave {
             mu,
             paper_modulus,
             held: vec![false; n],
+            crushing: if (0..n).any(|i| mat(i).crushing.is_some()) { (0..n).map(|i| mat(i).crushing).collect() } else { Vec::new() },
+            band: if (0..n).any(|i| mat(i).crushing.is_some()) { e.area.iter().map(|a| a.sqrt()).collect() } else { Vec::new() },
+            crushed: vec![0.0; n],
             work,
             displacement: Vec::new(),
             reference: e.reference.clone(),
@@ -330,6 +374,32 @@ impl ElasticWave {
             failing: Vec::new(),
             product_scratch: Default::default(),
         }
+    }
+
+    /// κ_i ← max(κ_i, −σ₂/E) from the elastic trial stress of the last force evaluation: the
+    /// damage reaches the next evaluation (one step behind, as an explicit update).
+    fn update_crushing(&mut self) {
+        if self.crushing.is_empty() {
+            return;
+        }
+        let corotational = self.params.corotational;
+        let mut crushed = std::mem::take(&mut self.crushed);
+        crushed.par_iter_mut().enumerate().for_each(|(i, kappa)| {
+            if self.crushing[i].is_none() || !self.active(i) {
+                return;
+            }
+            let h = self.work.strain[i];
+            let eps = if corotational { polar(h).1 } else { [h[0], h[3], 0.5 * (h[1] + h[2])] };
+            let (lam, mu, tr) = (self.lambda[i], self.mu[i], eps[0] + eps[1]);
+            let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
+            *kappa = kappa.max(-least_principal(sig) / self.young[i]);
+        });
+        self.crushed = crushed;
+    }
+
+    /// The largest compressive strain κ_i each element has reached (crushing; zeros without it).
+    pub fn crushing_strain(&self) -> &[f64] {
+        &self.crushed
     }
 
     pub fn params(&self) -> &ElasticWaveParams {
@@ -356,21 +426,17 @@ impl ElasticWave {
     #[inline(always)]
     fn constitutive(&self, i: usize, h: [f64; 4], corotational: bool, angle: bool) -> ([f64; 4], ElementState) {
         let (rot, eps, a) = if corotational {
-            // tan θ = (F_zx − F_xz) / (F_xx + F_zz) makes Rᵀ F symmetric.
-            let (y, x) = (h[2] - h[1], 2.0 + h[0] + h[3]);
-            let norm = (x * x + y * y).sqrt();
-            let (c, s) = (x / norm, y / norm);
-            // U = Rᵀ F − I, symmetric by construction of θ; computed from H to keep small strains exact.
-            let uxx = c * h[0] + s * h[2] + (c - 1.0);
-            let uzz = -s * h[1] + c * h[3] + (c - 1.0);
-            let uxz = 0.5 * ((c * h[1] + s * (1.0 + h[3])) + (-s * (1.0 + h[0]) + c * h[2]));
-            ([c, s], [uxx, uzz, uxz], if angle { s.atan2(c) } else { 0.0 })
+            let ([c, s], eps) = polar(h);
+            ([c, s], eps, if angle { s.atan2(c) } else { 0.0 })
         } else {
             ([1.0, 0.0], [h[0], h[3], 0.5 * (h[1] + h[2])], 0.5 * (h[2] - h[1]))
         };
         let (lam, mu) = (self.lambda[i], self.mu[i]);
         let tr = eps[0] + eps[1];
-        let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
+        let mut sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
+        if let Some(Some(law)) = self.crushing.get(i) {
+            sig = crushed_stress(sig, law.retained(self.young[i], self.band[i], self.crushed[i]));
+        }
         let [c, s] = rot;
         let piola = [c * sig[0] - s * sig[2], c * sig[2] - s * sig[1], s * sig[0] + c * sig[2], s * sig[2] + c * sig[1]];
         let state = ElementState {
@@ -717,6 +783,7 @@ impl Interaction for ElasticWave {
         self.cohesive = self.cracks.add_forces(&e.position, &mut out.translation);
         self.elastic = Default::default();
         self.work = work;
+        self.update_crushing();
         self.displacement = displacement;
     }
 
