@@ -507,6 +507,38 @@ def _(r, ax):
     ax.set_title(f"Cantilever L/h = 10: 12 rows {r['error'] * 100:.1f} % (f = {r['measured']:.3f} Hz vs {r['reference']:.3f} Hz)")
 
 
+@plot("rc.bond_pullout")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["slip_mm"], s["closed_form_kN"], "k-", lw=2, label="closed form √(2 E A p ∫τ ds)")
+    ax.plot(s["slip_mm"], s["load_kN"], "o", ms=3, label="exdem: bar nodes + MC2010 bond")
+    ax.set_xlabel("loaded-end slip (mm)")
+    ax.set_ylabel("pull-out load (kN)")
+    ax.legend()
+    ax.set_title(f"Bond pull-out: largest error {r['error'] * 100:.2f} % of the peak")
+
+
+def _column(r, ax, label):
+    s = r["series"]
+    ax.plot(s["top_mm"], s["load_kN"], "-", label="exdem pushover (elastic-wave law, embedded bars)")
+    ax.axhline(r["reference"] / 1e3, color="k", ls="--", label="M_n/L, fibre section (ε_top = 0.0035)")
+    ax.axhspan(0.85 * r["reference"] / 1e3, 1.15 * r["reference"] / 1e3, color="0.9", label="±15 %")
+    ax.set_xlabel("top displacement (mm)")
+    ax.set_ylabel("base moment / L (kN)")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(f"RC cantilever, {label}: peak {r['measured'] / 1e3:.1f} kN vs {r['reference'] / 1e3:.1f} kN ({r['error'] * 100:.1f} %)", fontsize=9)
+
+
+@plot("rc.column_pushover")
+def _(r, ax):
+    _column(r, ax, "N = 0")
+
+
+@plot("rc.column_pushover_axial")
+def _(r, ax):
+    _column(r, ax, "N = 0.1 f_c A_g")
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:

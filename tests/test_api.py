@@ -127,3 +127,62 @@ def test_absorbing_and_tie_inputs_are_checked():
     sim = exdem.Simulation(small_case(group=group, absorbing=[{"group": "top", "normal": "+z"}]))
     sim.step(10)
     assert sim.energy()["radiated"] >= 0
+
+
+RC_BEAM = """
+[model]
+plane = "stress"
+depth = 0.3
+gravity = [0, 0]
+[[material]]
+name = "concrete"
+E = 3e10
+nu = 0.2
+rho = 2400
+compressive_strength = 30e6
+[[region]]
+name = "beam"
+material = "concrete"
+packing = "hexagonal"
+radius = 0.025
+rectangle = [0, 0, 2, 0.3]
+[links]
+gap_tolerance = 0.01
+[laws.elastic_wave]
+[[bars]]
+name = "rebar"
+region = "beam"
+axis = [[0, 0.15], [2, 0.15]]
+depth = 0.3
+cover = 0.04
+longitudinal = { area = 6e-4, diameter = 0.016 }
+[laws.bars]
+yield_stress = 5e8
+rupture_strain = 0.1
+[[bc]]
+group = "rebar.start"
+kind = "fixed"
+[[bc]]
+group = "rebar.end"
+kind = "velocity"
+dofs = ["x"]
+value = 0.01
+[[stage]]
+name = "pull"
+steps = 200
+"""
+
+
+def test_embedded_bars_are_readable_as_arrays():
+    sim = exdem.Simulation(RC_BEAM)
+    sim.use_stage("pull")
+    sim.step(200)
+    bars = sim.bars
+    n_nodes = len(sim.groups["rebar"])
+    assert bars["segments"].shape == (n_nodes - 2, 2) and len(bars["force"]) == n_nodes - 2
+    assert len(bars["slip"]) == n_nodes and set(bars["node"]) == set(sim.groups["rebar"])
+    # Pulled at the end: the last segments are in tension, and the pulled ends slip.
+    end = np.isin(bars["segments"][:, 1], sim.groups["rebar.end"])
+    assert np.all(bars["force"][end] > 0) and np.all(bars["strain"][end] > 0)
+    assert np.all(bars["state"] == 0)
+    assert exdem.Simulation(RC_BEAM.replace("[[bars]]", "[[x]]").split("[[x]]")[0] + "[[stage]]\nname = \"s\"\nsteps = 1\n").bars is None

@@ -249,3 +249,11 @@ class Simulation:
     def link_state(self) -> np.ndarray:
         """State of each link, in the order of :attr:`links`: 0 intact, 1 damaged, 2 broken."""
         return self._sim.link_state
+
+    @property
+    def bars(self) -> dict | None:
+        """Embedded bars (``[[bars]]``) now, or ``None`` without them: per steel segment
+        ``segments`` (n, 2) node elements, ``force`` (N, tension positive), ``strain``, ``state``
+        (0 elastic, 1 yielded, 2 ruptured); per bar node ``node`` (element), ``slip`` (m) and
+        ``bond_stress`` (Pa)."""
+        return self._sim.bars()

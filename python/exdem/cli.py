@@ -31,6 +31,8 @@ def _cmd_check(args) -> int:
     for name, count, porosity, coordination in s["regions"]:
         print(f"  region {name}: {count} elements, porosity {porosity:.4f}, mean coordination {coordination:.2f}")
     print(f"dt: {s['dt']:.4e} s   critical 2/ω_max: {s['dt_critical']:.4e} s   CFL d_min/v_p: {s['dt_cfl']:.4e} s")
+    if not s["power_converged"]:
+        print(f"warning: the power iteration for ω_max stopped unconverged after {s['power_iterations']} iterations; the critical step may be too long: lower time.safety or give time.dt")
     stages = ", ".join(f"{n} ({k} steps)" for n, k in s["stages"])
     print(f"stages: {stages}")
     print(f"steps: {s['steps']}   estimated run time: {s['estimated_run_time_s']:.1f} s")

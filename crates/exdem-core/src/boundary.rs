@@ -62,6 +62,35 @@ impl TimeFunction {
     }
 }
 
+/// An applied force on a group: `force` (N, the total over the group in the model depth) times
+/// f(t), shared among the group's elements in proportion to their tributary areas. It acts on
+/// free dofs only (a prescribed dof's reaction takes it) and its work is booked as input.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Load {
+    pub group: String,
+    pub elements: Vec<u32>,
+    pub share: Vec<f64>,
+    pub force: [f64; 2],
+    pub function: TimeFunction,
+}
+
+impl Load {
+    /// The load on `elements` of `model`; `at` names it in messages.
+    pub fn new(model: &crate::model::Model, at: &str, group: &str, elements: Vec<u32>, force: [f64; 2], function: TimeFunction) -> Result<Load> {
+        if elements.is_empty() {
+            return Err(Error::input(format!("{at}.group"), group, "the group has no elements to load"));
+        }
+        if !(force[0].is_finite() && force[1].is_finite()) {
+            return Err(Error::input(format!("{at}.force"), format!("{force:?}"), "must be finite (N)"));
+        }
+        function.validate(at)?;
+        let area: Vec<f64> = elements.iter().map(|&i| model.elements.area[i as usize]).collect();
+        let total: f64 = area.iter().sum();
+        let share = if total > 0.0 { area.iter().map(|a| a / total).collect() } else { vec![1.0 / elements.len() as f64; elements.len()] };
+        Ok(Load { group: group.into(), elements, share, force, function })
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum Prescription {
     Fixed,

@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Prescription, TimeFunction};
+use crate::boundary::{AbsorbingBoundary, BoundaryCondition, Load, Prescription, TimeFunction};
 use crate::error::{Error, Result};
 use crate::free_field::FreeFieldBoundary;
 use crate::geom::{add, dot, norm, perp, scale, sub, Wall};
@@ -45,6 +45,8 @@ pub struct CaseFile {
     pub links: Option<LinksSpec>,
     #[serde(default)]
     pub bc: Vec<BcSpec>,
+    #[serde(default)]
+    pub load: Vec<LoadSpec>,
     #[serde(default)]
     pub absorbing: Vec<AbsorbingSpec>,
     #[serde(default)]
@@ -562,6 +564,18 @@ pub struct BcSpec {
     pub kind: BcKind,
     #[serde(default = "all_dofs")]
     pub dofs: Vec<String>,
+    pub value: Option<f64>,
+    pub sine: Option<SineSpec>,
+    pub table: Option<TableSpec>,
+}
+
+/// A force on a group (`boundary::Load`): `force` times a multiplier in time (`value`, `sine` or
+/// `table`; default 1).
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct LoadSpec {
+    pub group: String,
+    pub force: [f64; 2],
     pub value: Option<f64>,
     pub sine: Option<SineSpec>,
     pub table: Option<TableSpec>,
@@ -1520,6 +1534,20 @@ impl CaseFile {
             }
         };
 
+        let mut loads = Vec::new();
+        for (k, l) in self.load.iter().enumerate() {
+            let at = format!("load[{k}]");
+            let g = lookup(format!("{at}.group"), &l.group, &group_refs)?;
+            let function = match (l.value, &l.sine, &l.table) {
+                (None, None, None) => TimeFunction::Constant(1.0),
+                (Some(v), None, None) => TimeFunction::Constant(v),
+                (None, Some(s), None) => TimeFunction::Sine { amplitude: s.amplitude, frequency: s.frequency, phase: s.phase },
+                (None, None, Some(t)) => TimeFunction::Table { time: t.time.clone(), value: t.value.clone() },
+                _ => return Err(Error::input(format!("{at}.value"), "several given", "give at most one of value, sine, table (the multiplier of force)")),
+            };
+            loads.push(Load::new(&sim.model, &at, &l.group, sim.model.groups.members[g].clone(), l.force, function)?);
+        }
+        sim.set_loads(loads);
         let mut boundaries = Vec::new();
         for (k, a) in self.absorbing.iter().enumerate() {
             let at = format!("absorbing[{k}]");

@@ -206,6 +206,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             "dt_cfl": c.dt_cfl,
             "omega_max": c.omega_power.max(c.omega_pair),
             "power_iterations": c.iterations,
+            "power_converged": c.converged,
             "steps": p.sim.step,
             "time": p.sim.time,
             "wall_time_s": started.elapsed().as_secs_f64(),

@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use crate::boundary::{prescribed_velocity, AbsorbingBoundary, BoundaryCondition};
+use crate::boundary::{prescribed_velocity, AbsorbingBoundary, BoundaryCondition, Load};
 use crate::error::{Error, Result};
 use crate::free_field::FreeFieldBoundary;
 use crate::geom::{add, scale, Vec2};
@@ -75,6 +75,9 @@ pub struct CriticalStep {
     /// max √(2k/m) over the laws' stiffest pairs and lightest elements, a bound before contacts form.
     pub omega_pair: f64,
     pub iterations: usize,
+    /// Whether the power iteration met its tolerance before the iteration cap (else ω_power is a
+    /// lower bound and the step may be too long).
+    pub converged: bool,
     /// 2 / max(ω_power, ω_pair) (s), before the safety factor.
     pub dt_critical: f64,
     /// CFL estimate d_min / v_p (s).
@@ -105,6 +108,8 @@ pub struct Simulation {
     pub absorbing: Vec<AbsorbingBoundary>,
     /// Lateral sides coupled to free-field columns.
     pub free_field: Vec<FreeFieldBoundary>,
+    /// Applied forces on groups.
+    pub loads: Vec<Load>,
     /// Pairs of elements whose dofs move together (tied side columns of a 1-D site response).
     pub ties: Vec<[u32; 2]>,
     pub gravity: Vec2,
@@ -152,6 +157,7 @@ impl Simulation {
             conditions,
             absorbing: Vec::new(),
             free_field: Vec::new(),
+            loads: Vec::new(),
             ties: Vec::new(),
             gravity,
             damping: Damping::default(),
@@ -213,6 +219,10 @@ impl Simulation {
     }
 
     /// Install absorbing boundaries (replacing any before).
+    pub fn set_loads(&mut self, loads: Vec<Load>) {
+        self.loads = loads;
+    }
+
     pub fn set_absorbing(&mut self, boundaries: Vec<AbsorbingBoundary>) {
         self.absorbing = boundaries;
         self.sum_dashpots();
@@ -376,8 +386,17 @@ impl Simulation {
         }
         // Free-field drive of absorbing boundaries at the middle of the half step, and of the
         // free-field sides over the half step; an element may be on several.
-        for &i in self.absorbing.iter().flat_map(|b| &b.elements).chain(self.free_field.iter().flat_map(|f| &f.elements)) {
+        let loaded = self.loads.iter().flat_map(|l| &l.elements);
+        for &i in self.absorbing.iter().flat_map(|b| &b.elements).chain(self.free_field.iter().flat_map(|f| &f.elements)).chain(loaded) {
             self.absorb_drive[i as usize] = [0.0; 2];
+        }
+        for load in &self.loads {
+            let f = load.function.at(t - 0.5 * h);
+            for (&i, share) in load.elements.iter().zip(&load.share) {
+                for d in 0..2 {
+                    self.absorb_drive[i as usize][d] += load.force[d] * share * f;
+                }
+            }
         }
         for b in &self.absorbing {
             for (&i, c) in b.elements.iter().zip(&b.dashpot) {
@@ -580,6 +599,7 @@ impl Simulation {
         let (mut v, mut y) = (Dofs::zeros(n), Dofs::zeros(n));
         let mut lambda = 0.0;
         let mut iterations = 0;
+        let mut met = false;
         for it in 1..=3000 {
             let norm = x.dot(&x).sqrt();
             if norm == 0.0 {
@@ -606,6 +626,7 @@ impl Simulation {
             let converged = it > 50 && (next - lambda).abs() <= 1e-9 * next.abs();
             lambda = next;
             if converged {
+                met = true;
                 break;
             }
         }
@@ -618,6 +639,7 @@ impl Simulation {
             omega_power,
             omega_pair,
             iterations,
+            converged: met || lambda == 0.0,
             dt_critical: if omega > 0.0 { 2.0 / omega } else { f64::INFINITY },
             dt_cfl: d_min / vp,
         }
@@ -708,6 +730,31 @@ mod tests {
         }
         let (zeta0, _) = ringing_disc(Damping::default());
         assert!(zeta0.abs() < 1e-4, "undamped ringing decays: ζ = {zeta0}");
+    }
+
+    #[test]
+    fn a_load_accelerates_its_free_dofs_by_force_over_mass_and_its_work_is_input() {
+        // Two far-apart discs, one held in z: a 10 N load ramped in over 0.5 s.
+        let m = discs(&[[0.0, 0.0], [5.0, 0.0]], 0.1);
+        let mass = m.elements.mass[0];
+        let laws = springs(&m, 1e6);
+        let held = BoundaryCondition { group: "b".into(), elements: vec![1], dofs: dof::Z, prescription: crate::boundary::Prescription::Fixed };
+        let mut sim = Simulation::new(m, laws, vec![held], [0.0, 0.0], 1e-3).unwrap();
+        let ramp = TimeFunction::Table { time: vec![0.0, 0.5], value: vec![0.0, 1.0] };
+        let load = Load::new(&sim.model, "load[0]", "both", vec![0, 1], [10.0, 10.0], ramp).unwrap();
+        assert_eq!(load.share, vec![0.5, 0.5]);
+        sim.set_loads(vec![load]);
+        sim.run(1000).unwrap();
+        // v(1 s) = ∫ F(t)/m dt = (5 N / m)(0.25 + 0.5) s on the free dofs; the held dof stays.
+        let v = 5.0 / mass * 0.75;
+        let e = &sim.model.elements;
+        assert!((e.velocity[0][0] - v).abs() < 1e-3 * v && (e.velocity[0][1] - v).abs() < 1e-3 * v, "{:?} vs {v}", e.velocity[0]);
+        assert!((e.velocity[1][0] - v).abs() < 1e-3 * v && e.velocity[1][1] == 0.0);
+        // All the kinetic energy came in as the load's work.
+        let en = sim.energy();
+        assert!((en.boundary_work - en.kinetic).abs() < 1e-6 * en.kinetic, "{en:?}");
+        let bad = Load::new(&sim.model, "load[1]", "none", vec![], [1.0, 0.0], TimeFunction::Constant(1.0)).unwrap_err().to_string();
+        assert!(bad.starts_with("load[1].group"), "{bad}");
     }
 
     #[test]

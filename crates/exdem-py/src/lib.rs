@@ -69,6 +69,8 @@ fn check_case<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<
     d.set_item("dt", p.sim.dt)?;
     d.set_item("dt_critical", p.critical.dt_critical)?;
     d.set_item("dt_cfl", p.critical.dt_cfl)?;
+    d.set_item("power_converged", p.critical.converged)?;
+    d.set_item("power_iterations", p.critical.iterations)?;
     d.set_item("omega_power", p.critical.omega_power)?;
     d.set_item("omega_pair", p.critical.omega_pair)?;
     let stages: Vec<(String, u64)> = p.stages.iter().map(|s| (s.name.clone(), s.steps)).collect();
@@ -295,6 +297,26 @@ impl Simulation {
     fn link_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
         PyArray1::from_vec(py, self.p.sim.model.links.state.iter().map(|&s| s as u8).collect())
     }
+    /// Embedded bars (`[[bars]]`), one row per steel segment: a dict of `segments` (n, 2) node
+    /// elements, `force` (N, tension positive), `strain`, `state` (0 elastic, 1 yielded,
+    /// 2 ruptured); and per bar node `node` (element), `slip` (m) and `bond_stress` (Pa).
+    /// `None` without bars.
+    fn bars<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(bars) = self.p.sim.laws.iter().find_map(|l| l.embedded_bars()) else { return Ok(None) };
+        let mut lines = exdem_core::laws::LineSet::default();
+        self.p.sim.laws.iter().filter(|l| l.embedded_bars().is_some()).for_each(|l| l.lines(&mut lines));
+        let d = PyDict::new(py);
+        let flat: Vec<u32> = lines.lines.iter().flat_map(|p| [p[0], p[1]]).collect();
+        d.set_item("segments", PyArray1::from_vec(py, flat).reshape([lines.lines.len(), 2])?)?;
+        d.set_item("force", PyArray1::from_vec(py, bars.segment_forces()))?;
+        d.set_item("strain", PyArray1::from_vec(py, bars.segment_strains().to_vec()))?;
+        d.set_item("state", PyArray1::from_vec(py, lines.state))?;
+        let bond = bars.node_bond();
+        d.set_item("node", PyArray1::from_vec(py, bars.nodes().to_vec()))?;
+        d.set_item("slip", PyArray1::from_vec(py, bond.iter().map(|b| b[0]).collect()))?;
+        d.set_item("bond_stress", PyArray1::from_vec(py, bond.iter().map(|b| b[1]).collect()))?;
+        Ok(Some(d))
+    }
     /// Active contacts and links as drawn in the output: pairs (n, 2), kind (0 link, 1 contact),
     /// normal force (N per model depth, compression positive).
     fn lines<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<i32>>, Bound<'py, PyArray1<f64>>)> {
@@ -343,6 +365,7 @@ impl Simulation {
         d.set_item("omega_power", c.omega_power)?;
         d.set_item("omega_pair", c.omega_pair)?;
         d.set_item("iterations", c.iterations)?;
+        d.set_item("converged", c.converged)?;
         d.set_item("dt_critical", c.dt_critical)?;
         d.set_item("dt_cfl", c.dt_cfl)?;
         Ok(d)

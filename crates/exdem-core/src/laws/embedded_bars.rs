@@ -20,7 +20,7 @@
 //!   the strength in either direction is the envelope at the largest slip reached, so after the
 //!   peak a reversed load finds only the degraded (in the end frictional) bond.
 
-use super::reinforcement::{steel_stress, BarState, BarSteel};
+use super::reinforcement::{bar_lines, steel_stress, BarState, BarSteel};
 use super::{Dofs, Interaction, LawEnergy, LineSet};
 use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::model::Model;
@@ -251,6 +251,11 @@ impl EmbeddedBars {
         &self.strain
     }
 
+    /// The element of each bar node, in the order of `node_bond`.
+    pub fn nodes(&self) -> &[u32] {
+        &self.node
+    }
+
     /// Slip (m) and bond stress (Pa) of each node at the last evaluation.
     pub fn node_bond(&self) -> Vec<[f64; 2]> {
         self.bond_state.iter().map(|b| [b.slip, b.tau]).collect()
@@ -397,12 +402,7 @@ impl Interaction for EmbeddedBars {
     }
 
     fn lines(&self, out: &mut LineSet) {
-        for (p, s) in self.segment.iter().zip(&self.steel_state) {
-            out.lines.push(*p);
-            out.kind.push(2);
-            out.normal_force.push(-s.force);
-            out.state.push(if s.ruptured { 2 } else if s.plastic != 0.0 { 1 } else { 0 });
-        }
+        bar_lines(&self.segment, &self.steel_state, out);
     }
 }
 

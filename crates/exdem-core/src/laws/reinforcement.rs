@@ -82,6 +82,16 @@ pub(crate) fn steel_stress(steel: &BarSteel, s: &mut BarState, strain: f64) -> f
     trial - e * dp
 }
 
+/// Bars as output lines: kind 2, compression positive, state 1 once yielded and 2 ruptured.
+pub(crate) fn bar_lines(pairs: &[[u32; 2]], states: &[BarState], out: &mut LineSet) {
+    for (p, s) in pairs.iter().zip(states) {
+        out.lines.push(*p);
+        out.kind.push(2);
+        out.normal_force.push(-s.force);
+        out.state.push(if s.ruptured { 2 } else if s.plastic != 0.0 { 1 } else { 0 });
+    }
+}
+
 pub struct Reinforcement {
     steel: BarSteel,
     pairs: Vec<[u32; 2]>,
@@ -174,12 +184,7 @@ impl Interaction for Reinforcement {
     }
 
     fn lines(&self, out: &mut LineSet) {
-        for (p, s) in self.pairs.iter().zip(&self.state) {
-            out.lines.push(*p);
-            out.kind.push(2);
-            out.normal_force.push(-s.force);
-            out.state.push(if s.ruptured { 2 } else if s.plastic != 0.0 { 1 } else { 0 });
-        }
+        bar_lines(&self.pairs, &self.state, out);
     }
 }
 

@@ -15,6 +15,7 @@ pub fn cases() -> Vec<Case> {
     vec![
         Case { id: "rc.bond_pullout", run: bond_pullout },
         Case { id: "rc.column_pushover", run: column_pushover },
+        Case { id: "rc.column_pushover_axial", run: column_pushover_axial },
         Case { id: "rc.column_yield_stiffness", run: column_yield_stiffness },
     ]
 }
@@ -142,8 +143,14 @@ const ROWS: usize = 8;
 /// Top displacement of the push (2 % drift).
 const PUSH: f64 = 0.06;
 
-fn column_case(rows: usize) -> String {
+/// N = 0.1 f_c A_g (N, compression).
+const AXIAL: f64 = 0.1 * F_C * WIDTH * WIDTH;
+
+/// The column as a case file; with `axial` > 0 that load is eased in over 0.08 s and held before
+/// the push starts at 0.1 s.
+fn column_case(rows: usize, axial: f64) -> String {
     let r = WIDTH / (2.0 * rows as f64);
+    let start = if axial > 0.0 { 0.1 } else { 0.0 };
     format!(
         r#"
 title = "RC cantilever column pushover"
@@ -203,7 +210,11 @@ kind = "fixed"
 group = "top"
 kind = "velocity"
 dofs = ["x"]
-table = {{ time = [0, 0.05, 10], value = [0, {speed}, {speed}] }}
+table = {{ time = [0, {start}, {ramp}, 20], value = [0, 0, {speed}, {speed}] }}
+[[load]]
+group = "top"
+force = [0, {load}]
+table = {{ time = [0, 0.08], value = [0, 1] }}
 [time]
 safety = 0.5
 [[stage]]
@@ -215,7 +226,9 @@ local_damping = 0.3
         base = 1.01 * r,
         top = r + ((HEIGHT - 2.0 * r) / (3f64.sqrt() * r)).floor() * 3f64.sqrt() * r - 0.5 * r,
         speed = PUSH / 0.8,
-        duration = 0.8 + 0.025,
+        ramp = start + 0.05,
+        load = -axial,
+        duration = start + 0.8 + 0.025,
     )
 }
 
@@ -228,8 +241,8 @@ struct Pushover {
     steps: u64,
 }
 
-fn pushover(rows: usize) -> Result<Pushover> {
-    let mut p = CaseFile::from_toml(&column_case(rows))?.prepare()?;
+fn pushover(rows: usize, axial: f64) -> Result<Pushover> {
+    let mut p = CaseFile::from_toml(&column_case(rows, axial))?.prepare()?;
     let sim = &mut p.sim;
     sim.damping = p.stages[0].damping;
     let base: Vec<usize> = sim.model.groups.get("base").unwrap_or(&[]).iter().map(|&i| i as usize).collect();
@@ -247,7 +260,8 @@ fn pushover(rows: usize) -> Result<Pushover> {
         // Base shear: the column drags its held base elements and bar anchors along the push.
         let shear = base.iter().chain(&anchors).map(|&i| sim.forces.translation[i][0]).sum::<f64>();
         disp.push(u);
-        load.push(shear);
+        // The base moment over L: the lateral load and the axial load's P-Δ.
+        load.push(shear + axial * u / HEIGHT);
         if first_yield.is_none() {
             let bars = sim.laws.iter().find_map(|l| l.embedded_bars()).ok_or_else(|| Error::Io("the column has no bars".into()))?;
             if bars.segment_strains().iter().any(|&s| s >= F_Y / E_S) {
@@ -260,12 +274,12 @@ fn pushover(rows: usize) -> Result<Pushover> {
 
 fn column_run() -> &'static std::result::Result<Pushover, String> {
     static RUN: OnceLock<std::result::Result<Pushover, String>> = OnceLock::new();
-    RUN.get_or_init(|| pushover(ROWS).map_err(|e| e.to_string()))
+    RUN.get_or_init(|| pushover(ROWS, 0.0).map_err(|e| e.to_string()))
 }
 
 /// The section of the column with the model's laws: concrete by `Crushing` (band: the element
 /// size) and linear tension softening with G_f, steel bilinear with the same hardening.
-fn section_reference(rows: usize) -> (SectionPoint, Option<SectionPoint>) {
+fn section_reference(rows: usize, axial: f64) -> (SectionPoint, Option<SectionPoint>) {
     let r = WIDTH / (2.0 * rows as f64);
     let band = (2.0 * r * 3f64.sqrt() * r).sqrt();
     let crushing = Crushing { strength: F_C, peak_strain: 2e-3, fracture_energy: crate::case::default_crushing_energy(F_C), residual: 0.1 };
@@ -292,20 +306,19 @@ fn section_reference(rows: usize) -> (SectionPoint, Option<SectionPoint>) {
     let z = 0.5 * WIDTH - COVER;
     let section = Section { width: WIDTH, depth: WIDTH, fibres: 400, steel: vec![SteelLayer { z, area: BAR_AREA }, SteelLayer { z: -z, area: BAR_AREA }], concrete: &concrete, steel_law: &steel };
     // The nominal strength: the moment when the extreme compression fibre reaches 0.0035.
-    let curve = section.moment_curvature(0.0, &(1..=2000).map(|k| k as f64 * 1e-4).collect::<Vec<_>>());
+    let curve = section.moment_curvature(-axial, &(1..=2000).map(|k| k as f64 * 1e-4).collect::<Vec<_>>());
     let nominal = curve.iter().copied().find(|p| p.top_strain <= -3.5e-3).unwrap_or(*curve.last().expect("a moment–curvature curve"));
-    (nominal, section.first_yield(0.0, F_Y / E_S, 0.05, 2000))
+    (nominal, section.first_yield(-axial, F_Y / E_S, 0.05, 2000))
 }
 
-/// rc.column_pushover: the peak lateral load to 2 % drift against M_n/L.
-fn column_pushover() -> Result<CaseResult> {
-    let run = column_run().as_ref().map_err(|e| Error::Io(e.clone()))?;
-    let (nominal, _) = section_reference(ROWS);
+/// The peak of M_base/L = V + N u/L of a pushover to 2 % drift against M_n/L.
+fn column_strength(id: &'static str, run: &Pushover, axial: f64) -> Result<CaseResult> {
+    let (nominal, _) = section_reference(ROWS, axial);
     let reference = nominal.moment / HEIGHT;
     let peak = run.load.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     Ok(result(
-        "rc.column_pushover",
-        &format!("peak lateral load (N) of the cantilever to 2 % drift, {ROWS} rows, {} elements and bar nodes, {} steps", run.elements, run.steps),
+        id,
+        &format!("peak base moment over L (N), V + N·u/L, of the cantilever to 2 % drift at N = {:.0} kN, {ROWS} rows, {} elements and bar nodes, {} steps", axial / 1e3, run.elements, run.steps),
         "M_n/L, M_n from a fibre analysis of the section with the same concrete (crushing, G_f) and steel laws at an extreme fibre strain of 0.0035",
         reference,
         peak,
@@ -315,11 +328,22 @@ fn column_pushover() -> Result<CaseResult> {
     ))
 }
 
+/// rc.column_pushover: N = 0.
+fn column_pushover() -> Result<CaseResult> {
+    let run = column_run().as_ref().map_err(|e| Error::Io(e.clone()))?;
+    column_strength("rc.column_pushover", run, 0.0)
+}
+
+/// rc.column_pushover_axial: N = 0.1 f_c A_g.
+fn column_pushover_axial() -> Result<CaseResult> {
+    column_strength("rc.column_pushover_axial", &pushover(ROWS, AXIAL)?, AXIAL)
+}
+
 /// rc.column_yield_stiffness: secant stiffness to the first yield of a bar against the cracked
 /// section, K = 3 (M_y/φ_y)/L³.
 fn column_yield_stiffness() -> Result<CaseResult> {
     let run = column_run().as_ref().map_err(|e| Error::Io(e.clone()))?;
-    let (_, yield_point) = section_reference(ROWS);
+    let (_, yield_point) = section_reference(ROWS, 0.0);
     let y = yield_point.ok_or_else(|| Error::Io("the section never yields".into()))?;
     let reference = 3.0 * (y.moment / y.curvature) / HEIGHT.powi(3);
     let measured = match run.first_yield {

@@ -882,6 +882,9 @@ impl Interaction for ElasticWave {
         out.push(field("stress_zz", &|s| s.stress[1]));
         out.push(field("stress_xz", &|s| s.stress[2]));
         out.push(("continuum".to_string(), self.stars.continuum.iter().map(|&c| c as u8 as f64).collect()));
+        if !self.crushing.is_empty() {
+            out.push(("crushing_strain".to_string(), self.crushed.clone()));
+        }
     }
 }
 
