@@ -85,8 +85,8 @@ def test_interrupted_run_keeps_valid_files(tmp_path):
     reader = csv.DictReader(open(out / "energy.csv"))
     rows = list(reader)
     # Every row whole: as many values as the header has columns, none missing.
-    assert len(reader.fieldnames) == 14 and reader.fieldnames[-1] == "fracture_dissipated"
-    assert len(rows) > 5 and all(len(r) == 14 and None not in r.values() for r in rows)
+    assert len(reader.fieldnames) == 15 and reader.fieldnames[-1] == "plastic_dissipated"
+    assert len(rows) > 5 and all(len(r) == 15 and None not in r.values() for r in rows)
     for entry in ET.parse(out / "elements.pvd").getroot().findall(".//DataSet"):
         ET.parse(out / entry.get("file"))
 

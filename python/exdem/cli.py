@@ -87,6 +87,18 @@ def _cmd_verify(args) -> int:
     return 0 if all(r["passed"] for r in results) else 1
 
 
+def _cmd_modes(args) -> int:
+    from .modes import modes, write
+
+    result = modes(args.case, count=args.count)
+    written = write(result, args.out)
+    print(f"{result['free_dofs']} stiffened free dofs; lowest {args.count} modes of the linearised model:")
+    for k, (f, t) in enumerate(zip(result["frequency_hz"], result["period_s"])):
+        print(f"  mode {k + 1}: T = {t:.5g} s   f = {f:.5g} Hz")
+    print(f"written: {', '.join(str(p) for p in written)}")
+    return 0
+
+
 def _cmd_post(args) -> int:
     from .post import post
 
@@ -113,6 +125,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("ids", nargs="*", help="case ids or prefixes (default: all)")
     p.add_argument("--json", action="store_true", help="one JSON object per case per line")
     p.set_defaults(func=_cmd_verify)
+    p = sub.add_parser("modes", help="natural periods and mode shapes of the linearised model (modes.csv, modes.vtp)")
+    p.add_argument("case", type=Path)
+    p.add_argument("--count", type=int, default=6, help="how many of the lowest modes (default 6)")
+    p.add_argument("--out", type=Path, default=Path("modes"), help="output folder (default: ./modes)")
+    p.set_defaults(func=_cmd_modes)
     p = sub.add_parser("post", help="response spectra, Fourier spectra and surface/base transfer function of a run's sensors")
     p.add_argument("dir", type=Path, help="run output folder (with sensor_*.csv)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: DIR/post)")

@@ -22,9 +22,9 @@ pub struct RunOptions {
 }
 
 const SENSOR_COLUMNS: [&str; 8] = ["time", "ux", "uz", "vx", "vz", "ax", "az", "rot"];
-const ENERGY_COLUMNS: [&str; 14] = [
+const ENERGY_COLUMNS: [&str; 15] = [
     "time", "stage", "kinetic", "gravity_potential", "elastic", "contact_dissipated", "damping_dissipated", "radiated", "boundary_work", "balance_error",
-    "broken_tension", "broken_shear", "unbalanced_ratio", "fracture_dissipated",
+    "broken_tension", "broken_shear", "unbalanced_ratio", "fracture_dissipated", "plastic_dissipated",
 ];
 
 fn io(path: &Path, e: std::io::Error) -> Error {
@@ -91,7 +91,7 @@ impl Histories {
             .row(&[
                 sim.time, stage as f64, en.kinetic, en.gravity_potential, en.elastic, en.contact_dissipated, en.damping_dissipated, en.radiated,
                 en.boundary_work, en.balance() - origin, sim.broken[0] as f64, sim.broken[1] as f64, sim.unbalanced_ratio(),
-                en.fracture_dissipated,
+                en.fracture_dissipated, en.plastic_dissipated,
             ])
             .map_err(|e| io(&out.join("energy.csv"), e))?;
         let e = &sim.model.elements;
@@ -118,7 +118,7 @@ fn energy_json(e: &Energy) -> serde_json::Value {
     json!({
         "kinetic": e.kinetic, "gravity_potential": e.gravity_potential, "elastic": e.elastic,
         "contact_dissipated": e.contact_dissipated, "damping_dissipated": e.damping_dissipated,
-        "radiated": e.radiated, "boundary_work": e.boundary_work, "fracture_dissipated": e.fracture_dissipated,
+        "radiated": e.radiated, "boundary_work": e.boundary_work, "fracture_dissipated": e.fracture_dissipated, "plastic_dissipated": e.plastic_dissipated,
     })
 }
 

@@ -50,6 +50,9 @@ pub struct Energy {
     pub damping_dissipated: f64,
     /// The part of `contact_dissipated` the laws book as spent opening softening cracks.
     pub fracture_dissipated: f64,
+    /// The part of `contact_dissipated` the laws book as plastic work and damage: bar steel and
+    /// bond (plastic work), concrete crushing (damage).
+    pub plastic_dissipated: f64,
     /// Work done on the model by prescribed motion, moving walls and absorbing-boundary input.
     pub boundary_work: f64,
     /// Energy that left through absorbing boundaries.
@@ -548,6 +551,7 @@ impl Simulation {
             out.elastic += l.elastic;
             wall_work += l.wall_work;
             out.fracture_dissipated += l.fracture;
+            out.plastic_dissipated += l.plastic;
         }
         out.boundary_work += wall_work;
         // Energy put into the laws (by the elements and by moving walls) and not stored in them.
@@ -562,6 +566,19 @@ impl Simulation {
             law.lines(&mut set);
         }
         set
+    }
+
+    /// K v with K the stiffness of every law linearised about the current state (the operator of
+    /// the critical step and of modal analysis).
+    pub fn stiffness_product(&mut self, v: &Dofs) -> Dofs {
+        if !self.evaluated {
+            self.evaluate(0.0);
+        }
+        let mut y = Dofs::zeros(self.model.elements.len());
+        for law in &self.laws {
+            law.add_stiffness_product(&self.model, v, &mut y);
+        }
+        y
     }
 
     /// Largest natural frequency of the assembled model by power iteration on M^-½ K M^-½

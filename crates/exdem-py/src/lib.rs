@@ -270,6 +270,24 @@ impl Simulation {
         PyArray1::from_slice(py, &self.p.sim.model.elements.mass)
     }
     #[getter]
+    fn inertia<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.inertia)
+    }
+    /// Prescribed dofs per element as bits: 1 x, 2 z, 4 rotation.
+    #[getter]
+    fn prescribed<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
+        PyArray1::from_slice(py, &self.p.sim.model.elements.prescribed)
+    }
+    /// K v for the stiffness of all laws linearised about the current state: `translation`
+    /// (n, 2) and `rotation` (n) in, the same shapes out (N and N·m per model depth).
+    fn stiffness_product<'py>(&mut self, py: Python<'py>, translation: PyReadonlyArray2<f64>, rotation: PyReadonlyArray1<f64>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<f64>>)> {
+        let n = self.p.sim.model.elements.len();
+        let v = exdem_core::laws::Dofs { translation: read_pairs("translation", translation, n)?, rotation: read_values("rotation", rotation, n)? };
+        let y = self.p.sim.stiffness_product(&v);
+        let flat: Vec<f64> = y.translation.iter().flat_map(|t| [t[0], t[1]]).collect();
+        Ok((PyArray1::from_vec(py, flat).reshape([n, 2])?.into_any(), PyArray1::from_vec(py, y.rotation)))
+    }
+    #[getter]
     fn area<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.p.sim.model.elements.area)
     }
@@ -346,6 +364,7 @@ impl Simulation {
             ("contact_dissipated", e.contact_dissipated),
             ("damping_dissipated", e.damping_dissipated),
             ("fracture_dissipated", e.fracture_dissipated),
+            ("plastic_dissipated", e.plastic_dissipated),
             ("boundary_work", e.boundary_work),
             ("radiated", e.radiated),
             ("balance", e.balance()),

@@ -92,6 +92,8 @@ impl BondLaw {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct BondState {
     plastic: f64,
+    /// ∫ τ ds_p so far (J/m²).
+    plastic_work: f64,
     peak: f64,
     tau: f64,
     slip: f64,
@@ -104,7 +106,9 @@ fn bond_stress(law: &BondLaw, k0: f64, st: &mut BondState, slip: f64) -> f64 {
     let bound = law.envelope(st.peak);
     let tau = if trial.abs() > bound {
         let tau = bound * trial.signum();
-        st.plastic = slip - tau / k0;
+        let plastic = slip - tau / k0;
+        st.plastic_work += tau * (plastic - st.plastic);
+        st.plastic = plastic;
         tau
     } else {
         trial
@@ -350,7 +354,9 @@ impl Interaction for EmbeddedBars {
     }
 
     fn energy(&self) -> LawEnergy {
-        LawEnergy { elastic: self.elastic, ..Default::default() }
+        let steel: f64 = self.steel_state.iter().zip(&self.segment_area).zip(&self.length).map(|((s, a), l)| s.plastic_work * a * l).sum();
+        let bond: f64 = self.bond_state.iter().zip(&self.surface).map(|(b, p)| b.plastic_work * p).sum();
+        LawEnergy { elastic: self.elastic, plastic: steel + bond, ..Default::default() }
     }
 
     fn add_stiffness_product(&self, model: &Model, v: &Dofs, y: &mut Dofs) {

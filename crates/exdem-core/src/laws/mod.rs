@@ -45,6 +45,8 @@ pub struct LawEnergy {
     /// Spent opening softening cracks since the start (part of the work not stored; the
     /// elastic-wave law books it, the pore-spring law leaves its softening in the remainder).
     pub fracture: f64,
+    /// Spent in plastic flow and damage since the start (bar steel and bond, concrete crushing).
+    pub plastic: f64,
 }
 
 /// Line cells for output: contacts and links between elements.

@@ -60,6 +60,8 @@ pub(crate) struct BarState {
     pub(crate) force: f64,
     pub(crate) rho: f64,
     pub(crate) normal: Vec2,
+    /// ∫ σ dε_p so far (Pa): the plastic work per unit volume.
+    pub(crate) plastic_work: f64,
 }
 
 /// Stress update of one bar at total strain `strain` (return mapping); returns σ.
@@ -79,6 +81,7 @@ pub(crate) fn steel_stress(steel: &BarSteel, s: &mut BarState, strain: f64) -> f
     }
     let dp = excess / (e + h) * (trial - h * s.plastic).signum();
     s.plastic += dp;
+    s.plastic_work += (trial - e * dp) * dp;
     trial - e * dp
 }
 

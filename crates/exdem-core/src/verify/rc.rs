@@ -17,6 +17,8 @@ pub fn cases() -> Vec<Case> {
         Case { id: "rc.column_pushover", run: column_pushover },
         Case { id: "rc.column_pushover_axial", run: column_pushover_axial },
         Case { id: "rc.column_yield_stiffness", run: column_yield_stiffness },
+        Case { id: "rc.mesh_objectivity", run: mesh_objectivity },
+        Case { id: "rc.cyclic_column", run: cyclic_column },
     ]
 }
 
@@ -146,11 +148,21 @@ const PUSH: f64 = 0.06;
 /// N = 0.1 f_c A_g (N, compression).
 const AXIAL: f64 = 0.1 * F_C * WIDTH * WIDTH;
 
-/// The column as a case file; with `axial` > 0 that load is eased in over 0.08 s and held before
-/// the push starts at 0.1 s.
-fn column_case(rows: usize, axial: f64) -> String {
+/// The monotonic push: 75 mm/s eased in over 0.05 s, after 0.1 s for the axial load if any.
+fn monotonic(axial: f64) -> Vec<[f64; 2]> {
+    let speed = PUSH / 0.8;
+    if axial > 0.0 {
+        vec![[0.0, 0.0], [0.1, 0.0], [0.15, speed], [0.925, speed]]
+    } else {
+        vec![[0.0, 0.0], [0.05, speed], [0.825, speed]]
+    }
+}
+
+/// The column as a case file: the top pushed in x with the velocity table `push` (time, m/s; the
+/// run lasts to its last time) and, with `axial` > 0, that load eased in over 0.08 s.
+fn column_case(rows: usize, axial: f64, push: &[[f64; 2]]) -> String {
     let r = WIDTH / (2.0 * rows as f64);
-    let start = if axial > 0.0 { 0.1 } else { 0.0 };
+    let column = |k: usize| push.iter().map(|p| p[k].to_string()).collect::<Vec<_>>().join(", ");
     format!(
         r#"
 title = "RC cantilever column pushover"
@@ -210,7 +222,7 @@ kind = "fixed"
 group = "top"
 kind = "velocity"
 dofs = ["x"]
-table = {{ time = [0, {start}, {ramp}, 20], value = [0, 0, {speed}, {speed}] }}
+table = {{ time = [{times}], value = [{speeds}] }}
 [[load]]
 group = "top"
 force = [0, {load}]
@@ -225,10 +237,10 @@ local_damping = 0.3
         half = 0.5 * WIDTH,
         base = 1.01 * r,
         top = r + ((HEIGHT - 2.0 * r) / (3f64.sqrt() * r)).floor() * 3f64.sqrt() * r - 0.5 * r,
-        speed = PUSH / 0.8,
-        ramp = start + 0.05,
+        times = column(0),
+        speeds = column(1),
         load = -axial,
-        duration = start + 0.8 + 0.025,
+        duration = push.last().map_or(0.0, |p| p[0]),
     )
 }
 
@@ -242,7 +254,12 @@ struct Pushover {
 }
 
 fn pushover(rows: usize, axial: f64) -> Result<Pushover> {
-    let mut p = CaseFile::from_toml(&column_case(rows, axial))?.prepare()?;
+    pushover_with(rows, axial, &monotonic(axial)).map(|(run, _)| run)
+}
+
+/// A pushover by the velocity table `push`, and the energy terms at its end.
+fn pushover_with(rows: usize, axial: f64, push: &[[f64; 2]]) -> Result<(Pushover, crate::simulation::Energy)> {
+    let mut p = CaseFile::from_toml(&column_case(rows, axial, push))?.prepare()?;
     let sim = &mut p.sim;
     sim.damping = p.stages[0].damping;
     let base: Vec<usize> = sim.model.groups.get("base").unwrap_or(&[]).iter().map(|&i| i as usize).collect();
@@ -269,7 +286,7 @@ fn pushover(rows: usize, axial: f64) -> Result<Pushover> {
             }
         }
     }
-    Ok(Pushover { top: disp, load, first_yield, elements: sim.model.elements.len(), steps })
+    Ok((Pushover { top: disp, load, first_yield, elements: sim.model.elements.len(), steps }, sim.energy()))
 }
 
 fn column_run() -> &'static std::result::Result<Pushover, String> {
@@ -362,6 +379,77 @@ fn column_yield_stiffness() -> Result<CaseResult> {
     ))
 }
 
+/// rc.mesh_objectivity: the column's peak load (N = 0, to 2 % drift) at 6, 8 and 10 rows; the
+/// largest deviation from their mean.
+fn mesh_objectivity() -> Result<CaseResult> {
+    let eight = column_run().as_ref().map_err(|e| Error::Io(e.clone()))?;
+    let peak = |run: &Pushover| run.load.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let peaks = [peak(&pushover(6, 0.0)?), peak(eight), peak(&pushover(10, 0.0)?)];
+    let mean = peaks.iter().sum::<f64>() / 3.0;
+    let spread = peaks.iter().map(|p| relative(*p, mean)).fold(0.0, f64::max);
+    Ok(result(
+        "rc.mesh_objectivity",
+        "largest deviation of the column's peak load (N = 0, to 2 % drift) at 6, 8 and 10 rows from their mean",
+        "their mean",
+        mean,
+        peaks.iter().cloned().fold(0.0, f64::max),
+        spread,
+        0.10,
+        vec![("rows".into(), vec![6.0, 8.0, 10.0]), ("peak_kN".into(), peaks.iter().map(|p| p / 1e3).collect())],
+    ))
+}
+
+/// A velocity table (time, m/s) that moves through `targets` (m) from 0 at `speed`, each
+/// reversal eased over `ease` seconds (linear through zero, so each target is met exactly).
+fn cyclic_table(targets: &[f64], speed: f64, ease: f64) -> Vec<[f64; 2]> {
+    let (mut table, mut t, mut at) = (vec![[0.0, 0.0]], 0.0, 0.0);
+    for &target in targets {
+        let (travel, sign) = ((target - at).abs(), (target - at).signum());
+        let cruise = travel / speed - 0.5 * ease;
+        table.push([t + 0.5 * ease, sign * speed]);
+        table.push([t + 0.5 * ease + cruise, sign * speed]);
+        t += ease + cruise;
+        table.push([t, 0.0]);
+        at = target;
+    }
+    table
+}
+
+/// rc.cyclic_column: one cycle each to ±0.5, 1, 2 and 4 % drift at N = 0 (6 rows): the energy
+/// books — the work put in against what is stored and what the laws book as dissipated (cracks,
+/// bar steel and bond, crushing, damping) — and the pinching of the last loop.
+fn cyclic_column() -> Result<CaseResult> {
+    let drifts = [0.005, 0.01, 0.02, 0.04];
+    let targets: Vec<f64> = drifts.iter().flat_map(|d| [d * HEIGHT, -d * HEIGHT]).chain([0.0]).collect();
+    let (run, e) = pushover_with(6, 0.0, &cyclic_table(&targets, 0.3, 0.04))?;
+    let booked = e.kinetic + e.elastic + e.fracture_dissipated + e.plastic_dissipated + e.damping_dissipated;
+    let unbooked = (e.boundary_work - booked).abs() / e.boundary_work;
+    // Pinching: the load where the last loop crosses zero displacement going from +4 % to −4 %,
+    // against the loop's peak (an elastic–plastic loop crosses at about its yield load).
+    let last = run.top.iter().rposition(|&u| u >= 0.99 * targets[6]).unwrap_or(0);
+    let peak = run.load[last..].iter().chain(&run.load[..last]).cloned().fold(0.0, f64::max);
+    let crossing = (last..run.top.len().saturating_sub(1)).find(|&k| run.top[k] >= 0.0 && run.top[k + 1] < 0.0).map_or(f64::NAN, |k| run.load[k].abs());
+    let pinching = crossing / peak;
+    let mut r = result(
+        "rc.cyclic_column",
+        &format!(
+            "|work in − (stored + booked dissipation)| / work in over a cyclic pushover to ±0.5, 1, 2, 4 % drift (6 rows, {} steps); booked: cracks {:.1} %, bars and crushing {:.1} %, damping {:.1} % of the work; pinching |V(u = 0)|/V_max of the last loop {pinching:.2}",
+            run.steps,
+            100.0 * e.fracture_dissipated / e.boundary_work,
+            100.0 * e.plastic_dissipated / e.boundary_work,
+            100.0 * e.damping_dissipated / e.boundary_work
+        ),
+        "0: the work of the push (boundary work) is stored or booked; pinched loops cross zero displacement at < 0.5 V_max",
+        0.0,
+        unbooked,
+        unbooked,
+        0.02,
+        vec![("top_mm".into(), run.top.iter().map(|u| u * 1e3).collect()), ("load_kN".into(), run.load.iter().map(|f| f / 1e3).collect())],
+    );
+    r.passed = r.passed && pinching < 0.5;
+    Ok(r)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -373,6 +461,23 @@ mod tests {
         let s = 0.8e-3;
         let exact = law.tau_max * law.s1 / 1.4 * (s / law.s1).powf(1.4);
         assert!(relative(bond_work(&law, s), exact) < 2e-3, "{} vs {exact}", bond_work(&law, s));
+    }
+
+    #[test]
+    fn the_cyclic_table_meets_each_target() {
+        let table = cyclic_table(&[0.015, -0.015, 0.0], 0.3, 0.04);
+        // Integrate the piecewise-linear velocity: the displacement at each zero-velocity point.
+        let mut u = 0.0;
+        let mut at_rest = Vec::new();
+        for w in table.windows(2) {
+            u += 0.5 * (w[0][1] + w[1][1]) * (w[1][0] - w[0][0]);
+            if w[1][1] == 0.0 {
+                at_rest.push(u);
+            }
+        }
+        for (got, want) in at_rest.iter().zip([0.015, -0.015, 0.0]) {
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        }
     }
 
     #[test]

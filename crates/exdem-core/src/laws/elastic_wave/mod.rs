@@ -174,6 +174,9 @@ pub struct ElasticWave {
     crushing: Vec<Option<crate::material::Crushing>>,
     band: Vec<f64>,
     crushed: Vec<f64>,
+    /// Energy each element has lost to crushing (J per model depth): the drop of its stored
+    /// energy at fixed strain as its damage grew.
+    crush_work: Vec<f64>,
     work: Work,
     /// u_i = x_i − X_i of the last force evaluation, and X_i (for the energy).
     displacement: Vec<Vec2>,
@@ -364,6 +367,7 @@ impl ElasticWave {
             crushing: if (0..n).any(|i| mat(i).crushing.is_some()) { (0..n).map(|i| mat(i).crushing).collect() } else { Vec::new() },
             band: if (0..n).any(|i| mat(i).crushing.is_some()) { e.area.iter().map(|a| a.sqrt()).collect() } else { Vec::new() },
             crushed: vec![0.0; n],
+            crush_work: vec![0.0; n],
             work,
             displacement: Vec::new(),
             reference: e.reference.clone(),
@@ -383,8 +387,8 @@ impl ElasticWave {
             return;
         }
         let corotational = self.params.corotational;
-        let mut crushed = std::mem::take(&mut self.crushed);
-        crushed.par_iter_mut().enumerate().for_each(|(i, kappa)| {
+        let (mut crushed, mut lost) = (std::mem::take(&mut self.crushed), std::mem::take(&mut self.crush_work));
+        crushed.par_iter_mut().zip(lost.par_iter_mut()).enumerate().for_each(|(i, (kappa, lost))| {
             if self.crushing[i].is_none() || !self.active(i) {
                 return;
             }
@@ -392,9 +396,18 @@ impl ElasticWave {
             let eps = if corotational { polar(h).1 } else { [h[0], h[3], 0.5 * (h[1] + h[2])] };
             let (lam, mu, tr) = (self.lambda[i], self.mu[i], eps[0] + eps[1]);
             let sig = [lam * tr + 2.0 * mu * eps[0], lam * tr + 2.0 * mu * eps[1], 2.0 * mu * eps[2]];
-            *kappa = kappa.max(-least_principal(sig) / self.young[i]);
+            let grown = -least_principal(sig) / self.young[i];
+            if grown > *kappa {
+                let (law, e, h) = (self.crushing[i].as_ref().expect("checked above"), self.young[i], self.band[i]);
+                let stored = |k: f64| {
+                    let s = crushed_stress(sig, law.retained(e, h, k));
+                    0.5 * self.weight[i] * (s[0] * eps[0] + s[1] * eps[1] + 2.0 * s[2] * eps[2])
+                };
+                *lost += stored(*kappa) - stored(grown);
+                *kappa = grown;
+            }
         });
-        self.crushed = crushed;
+        (self.crushed, self.crush_work) = (crushed, lost);
     }
 
     /// The largest compressive strain κ_i each element has reached (crushing; zeros without it).
@@ -789,7 +802,7 @@ impl Interaction for ElasticWave {
 
     fn energy(&self) -> LawEnergy {
         let elastic = *self.elastic.get_or_init(|| self.stored_energy(&self.work)) + self.cohesive;
-        LawEnergy { elastic, wall_work: 0.0, fracture: self.cracks.dissipated() }
+        LawEnergy { elastic, wall_work: 0.0, fracture: self.cracks.dissipated(), plastic: self.crush_work.iter().sum() }
     }
 
     /// The small-strain operator applied to v: exact at the reference state (the conservative
