@@ -539,6 +539,26 @@ def _(r, ax):
     _column(r, ax, "N = 0.1 f_c A_g")
 
 
+@plot("rc.mesh_objectivity")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["rows"], s["peak_kN"], "o-")
+    ax.axhspan(0.9 * r["reference"] / 1e3, 1.1 * r["reference"] / 1e3, color="0.9", label="±10 % of the mean")
+    ax.set_xlabel("element rows across the section")
+    ax.set_ylabel("peak base shear (kN)")
+    ax.legend()
+    ax.set_title(f"RC cantilever, N = 0: spread {r['error'] * 100:.1f} % about the mean")
+
+
+@plot("rc.cyclic_column")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["top_mm"], s["load_kN"], "-", lw=0.8)
+    ax.set_xlabel("top displacement (mm)")
+    ax.set_ylabel("base shear (kN)")
+    ax.set_title(f"Cyclic column to ±4 % drift: books close to {r['error'] * 100:.2f} %", fontsize=9)
+
+
 def table(results):
     rows = ["| id | measures | reference | measured | error | tolerance | result |", "|---|---|---|---|---|---|---|"]
     for r in results:

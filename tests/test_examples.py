@@ -24,7 +24,7 @@ def test_portal_frame_cases_build_and_step():
     for loading in ("free", "push", "shake"):
         sim = exdem.Simulation(module.case(4, loading, 0.01))
         sim.step(10)
-        assert sim.n > 100
+        assert sim.n > 100 and sim.bars is not None
 
 
 def test_viaduct_case_builds_and_steps():

@@ -8,8 +8,11 @@
 //!   reaches the rupture strain, so the drift at rupture does not depend on the segment length.
 //! * Each node sits in a triangle of three linked concrete elements; the concrete point under the
 //!   node moves with them, x_c = Σ N_a x_a (barycentric weights fixed at set-up, exact for any
-//!   rigid motion). The slip s = (x_node − x_c)·t along the bar's current tangent t carries the
-//!   bond stress τ(s) over the node's share of the bar surface, P_k = (4 A_s / d_b) L_k; across
+//!   rigid motion). The slip s = (x_node − x_c)·t along the bar's tangent t — the reference
+//!   tangent turned by the host triangle's rotation, so that it does not depend on the bar's own
+//!   nodes (a tangent from the bar's chord made the bond a follower force, which fluttered
+//!   under strong shaking) — carries the bond stress τ(s) over the node's share of the bar
+//!   surface, P_k = (4 A_s / d_b) L_k; across
 //!   the bar an elastic spring of the bond's initial stiffness keeps the bar in its channel. The
 //!   reactions go to the three elements with the weights N_a, so forces balance and the pair is
 //!   conservative while the bond is elastic.
@@ -176,10 +179,12 @@ pub struct EmbeddedBars {
     steel_state: Vec<BarState>,
     window: Vec<[u32; 2]>,
     strain: Vec<f64>,
-    /// Nodes: element, the two elements whose chord gives the tangent, host triangle and weights,
-    /// bond surface P_k (m²), bond state.
+    /// Nodes: element, reference tangent, the inverse of the host triangle's reference edges
+    /// [X_b − X_a, X_c − X_a] (row-major), host triangle and weights, bond surface P_k (m²),
+    /// bond state.
     node: Vec<u32>,
-    chord: Vec<[u32; 2]>,
+    tangent0: Vec<Vec2>,
+    edges_inverse: Vec<[f64; 4]>,
     host: Vec<[u32; 3]>,
     weight: Vec<[f64; 3]>,
     surface: Vec<f64>,
@@ -202,7 +207,8 @@ impl EmbeddedBars {
             window: Vec::new(),
             strain: Vec::new(),
             node: Vec::new(),
-            chord: Vec::new(),
+            tangent0: Vec::new(),
+            edges_inverse: Vec::new(),
             host: Vec::new(),
             weight: Vec::new(),
             surface: Vec::new(),
@@ -233,7 +239,12 @@ impl EmbeddedBars {
             for k in 0..n {
                 let share = 0.5 * (if k > 0 { lengths[k - 1] } else { 0.0 } + if k + 1 < n { lengths[k] } else { 0.0 });
                 law.node.push(bar.nodes[k]);
-                law.chord.push([bar.nodes[k.saturating_sub(1)], bar.nodes[(k + 1).min(n - 1)]]);
+                let chord = sub(at((k + 1).min(n - 1)), at(k.saturating_sub(1)));
+                law.tangent0.push(scale(chord, 1.0 / norm(chord)));
+                let h = bar.hosts[k].0.map(|e| x[e as usize]);
+                let (e1, e2) = (sub(h[1], h[0]), sub(h[2], h[0]));
+                let det = e1[0] * e2[1] - e2[0] * e1[1];
+                law.edges_inverse.push([e2[1] / det, -e2[0] / det, -e1[1] / det, e1[0] / det]);
                 law.host.push(bar.hosts[k].0);
                 law.weight.push(bar.hosts[k].1);
                 law.surface.push(perimeter * share);
@@ -274,11 +285,22 @@ impl EmbeddedBars {
         self.steel_state.iter().filter(|s| s.ruptured).count()
     }
 
+    /// The reference tangent of node k turned by the rotation of its host triangle (the polar
+    /// rotation of F = [x_b − x_a, x_c − x_a] [X_b − X_a, X_c − X_a]⁻¹).
     fn tangent(&self, model: &Model, k: usize) -> Vec2 {
         let p = &model.elements.position;
-        let [a, b] = self.chord[k];
-        let d = sub(p[b as usize], p[a as usize]);
-        scale(d, 1.0 / norm(d))
+        let h = self.host[k].map(|e| p[e as usize]);
+        let (e1, e2, inv) = (sub(h[1], h[0]), sub(h[2], h[0]), &self.edges_inverse[k]);
+        // F = E inv with E = [e1 e2] (columns).
+        let f = [e1[0] * inv[0] + e2[0] * inv[2], e1[0] * inv[1] + e2[0] * inv[3], e1[1] * inv[0] + e2[1] * inv[2], e1[1] * inv[1] + e2[1] * inv[3]];
+        let (c, s) = (f[0] + f[3], f[2] - f[1]);
+        let r = (c * c + s * s).sqrt();
+        let t = self.tangent0[k];
+        if r == 0.0 {
+            return t;
+        }
+        let (c, s) = (c / r, s / r);
+        [c * t[0] - s * t[1], s * t[0] + c * t[1]]
     }
 
     /// Rupture where the gauge-length mean strain reaches the rupture strain: the most strained
