@@ -261,6 +261,11 @@ impl EmbeddedBars {
         self.steel_state.iter().map(|s| s.force).collect()
     }
 
+    /// The node elements of each segment.
+    pub fn segments(&self) -> &[[u32; 2]] {
+        &self.segment
+    }
+
     /// Strain of each segment at the last evaluation.
     pub fn segment_strains(&self) -> &[f64] {
         &self.strain

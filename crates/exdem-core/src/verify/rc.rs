@@ -244,25 +244,25 @@ local_damping = 0.3
     )
 }
 
-/// Load–displacement of the pushover and the first yield of a longitudinal bar.
+/// Load–displacement of the pushover and the sample at which a longitudinal bar first yields.
 struct Pushover {
     top: Vec<f64>,
     load: Vec<f64>,
-    first_yield: Option<(f64, f64)>,
+    first_yield: Option<usize>,
     elements: usize,
     steps: u64,
 }
 
 impl Pushover {
-    /// The largest load of the curve averaged over ±6 samples (±0.9 mm of the 60 mm push): the
-    /// quasi-static strength, without the ringing that each brittle link failure sets off.
+    /// The load at sample k averaged over ±6 samples (±0.9 mm of the 60 mm push): the
+    /// quasi-static load, without the ringing that each brittle link failure sets off.
+    fn smoothed(&self, k: usize) -> f64 {
+        let window = &self.load[k.saturating_sub(6)..(k + 7).min(self.load.len())];
+        window.iter().sum::<f64>() / window.len() as f64
+    }
+
     fn peak(&self) -> f64 {
-        let n = self.load.len();
-        (0..n).map(|k| {
-            let window = &self.load[k.saturating_sub(6)..(k + 7).min(n)];
-            window.iter().sum::<f64>() / window.len() as f64
-        })
-        .fold(f64::NEG_INFINITY, f64::max)
+        (0..self.load.len()).map(|k| self.smoothed(k)).fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -280,6 +280,10 @@ fn pushover_with(rows: usize, axial: f64, push: &[[f64; 2]]) -> Result<(Pushover
     let top: Vec<usize> = sim.model.groups.get("top").unwrap_or(&[]).iter().map(|&i| i as usize).collect();
     let steps = p.stages[0].steps;
     let chunk = (steps / 400).max(1);
+    // The longitudinal bars' segments: those along the (vertical) axis.
+    let bars = sim.laws.iter().find_map(|l| l.embedded_bars()).ok_or_else(|| Error::Io("the column has no bars".into()))?;
+    let x = &sim.model.elements.reference;
+    let longitudinal: Vec<usize> = (0..bars.segments().len()).filter(|&k| bars.segments()[k].map(|i| x[i as usize][0]).windows(2).all(|w| w[0] == w[1])).collect();
     let (mut disp, mut load, mut first_yield) = (Vec::new(), Vec::new(), None);
     let mut done = 0;
     while done < steps {
@@ -293,9 +297,9 @@ fn pushover_with(rows: usize, axial: f64, push: &[[f64; 2]]) -> Result<(Pushover
         // The base moment over L: the lateral load and the axial load's P-Δ.
         load.push(shear + axial * u / HEIGHT);
         if first_yield.is_none() {
-            let bars = sim.laws.iter().find_map(|l| l.embedded_bars()).ok_or_else(|| Error::Io("the column has no bars".into()))?;
-            if bars.segment_strains().iter().any(|&s| s >= F_Y / E_S) {
-                first_yield = Some((u, shear));
+            let strains = sim.laws.iter().find_map(|l| l.embedded_bars()).map_or(&[][..], |b| b.segment_strains());
+            if longitudinal.iter().any(|&k| strains[k] >= F_Y / E_S) {
+                first_yield = Some(disp.len() - 1);
             }
         }
     }
@@ -377,12 +381,12 @@ fn column_yield_stiffness() -> Result<CaseResult> {
     let y = yield_point.ok_or_else(|| Error::Io("the section never yields".into()))?;
     let reference = 3.0 * (y.moment / y.curvature) / HEIGHT.powi(3);
     let measured = match run.first_yield {
-        Some((u, f)) if u > 0.0 => f / u,
+        Some(k) if run.top[k] > 0.0 => run.smoothed(k) / run.top[k],
         _ => 0.0,
     };
     Ok(result(
         "rc.column_yield_stiffness",
-        "secant stiffness (N/m) of the cantilever to the first yield of a bar",
+        "secant stiffness (N/m) of the cantilever to the first yield of a longitudinal bar (load averaged over ±0.9 mm of push)",
         "3 E I_cr / L³ with E I_cr = M_y/φ_y at first yield of the fibre section",
         reference,
         measured,
