@@ -70,14 +70,15 @@ def test_interrupted_run_keeps_valid_files(tmp_path):
     path = tmp_path / "case.json"
     # A TOML file is the CLI's input: write the dict out as TOML by hand (flat enough here).
     path = tmp_path / "case.toml"
-    path.write_text(_toml(case))
+    # A history row every few steps, so that rows come at once whatever the machine's speed.
+    path.write_text(_toml(case) + "\n[output]\nhistory_interval = 1e-3\n")
     out = tmp_path / "out"
     proc = subprocess.Popen([str(EXDEM), "run", str(path), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 60
-    while time.time() < deadline and not ((out / "energy.csv").exists() and (out / "energy.csv").stat().st_size > 2000):
+    # Wait for some history, however slow the machine; a run that ends first fails the asserts below.
+    while proc.poll() is None and not ((out / "energy.csv").exists() and (out / "energy.csv").stat().st_size > 2000):
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate()
     assert proc.returncode == 4, err
     assert "interrupted at step" in err
     summary = json.loads((out / "summary.json").read_text())

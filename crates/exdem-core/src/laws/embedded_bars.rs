@@ -311,6 +311,10 @@ impl EmbeddedBars {
     /// Rupture where the gauge-length mean strain reaches the rupture strain: the most strained
     /// segment of that window lets go.
     fn check_rupture(&mut self) {
+        // A window's mean reaches the rupture strain only if one of its segments does.
+        if !self.strain.iter().any(|&s| s >= self.steel.rupture_strain) {
+            return;
+        }
         for k in 0..self.segment.len() {
             let [lo, hi] = self.window[k];
             let (lo, hi) = (lo as usize, hi as usize);

@@ -283,7 +283,12 @@ fn pushover_with(rows: usize, axial: f64, push: &[[f64; 2]]) -> Result<(Pushover
     // The longitudinal bars' segments: those along the (vertical) axis.
     let bars = sim.laws.iter().find_map(|l| l.embedded_bars()).ok_or_else(|| Error::Io("the column has no bars".into()))?;
     let x = &sim.model.elements.reference;
-    let longitudinal: Vec<usize> = (0..bars.segments().len()).filter(|&k| bars.segments()[k].map(|i| x[i as usize][0]).windows(2).all(|w| w[0] == w[1])).collect();
+    let longitudinal: Vec<usize> = (0..bars.segments().len())
+        .filter(|&k| {
+            let [a, b] = bars.segments()[k];
+            x[a as usize][0] == x[b as usize][0]
+        })
+        .collect();
     let (mut disp, mut load, mut first_yield) = (Vec::new(), Vec::new(), None);
     let mut done = 0;
     while done < steps {
