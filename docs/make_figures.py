@@ -153,6 +153,18 @@ def _(r, ax):
     ax.legend()
 
 
+@plot("seismic.recorder")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["unfiltered"], color="0.75", lw=0.8, label="unfiltered samples (aliased)")
+    ax.plot(s["time"], s["reference"], "k", lw=2.5, alpha=0.35, label="1 Hz part of the input")
+    ax.plot(s["time"], s["recorded"], "C0", lw=1, label="recorded (filtered)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("acceleration (m/s²)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Recorder, interval 200 steps: worst error {r['error'] * 100:.2f} % of the peak", fontsize=9)
+
+
 @plot("seismic.free_field")
 def _(r, ax):
     s = r["series"]

@@ -94,9 +94,11 @@ def sine(freq, dt=0.005, n=4000, amp=1.0):
 
 def test_scale_to_pga():
     m = motion.fema_p695(1111)
-    s = m.scaled_to_pga(0.8)
+    s = m.scaled_to_pga(0.8, unit="g")
     assert s.pga == pytest.approx(0.8 * motion.G, rel=1e-14)
     assert s.scaled_to_pga(300, unit="gal").pga == pytest.approx(3.0, rel=1e-14)
+    assert m.scaled_to_pga(2.5).pga == pytest.approx(2.5, rel=1e-14)  # SI unless told
+    assert m.scaled_to_pga("0.8g").pga == pytest.approx(0.8 * motion.G, rel=1e-14)
     assert "scaled by" in s.metadata["processing"][-1] and "processing" not in m.metadata
     with pytest.raises(InputError, match="pga = -1"):
         m.scaled_to_pga(-1)
@@ -163,7 +165,7 @@ def test_resample_up_is_linear_interpolation_and_down_is_anti_aliased():
 
 def test_motion_pair():
     h, v = sine(2.0), sine(3.0, amp=0.5)
-    pair = motion.MotionPair(h, v).scaled_to_pga(0.4)
+    pair = motion.MotionPair(h, v).scaled_to_pga("0.4 g")
     assert pair.horizontal.pga == pytest.approx(0.4 * motion.G)
     assert pair.vertical.pga / pair.horizontal.pga == pytest.approx(0.5, rel=1e-3)
     filtered = pair.apply(lambda m: m.bandpassed(0.5, 20.0))
@@ -177,7 +179,7 @@ def test_motion_pair():
 
 def test_fema_pair_with_knet_vertical_style_processing():
     """The typical chain on a real record: baseline, band-pass, resample, scale."""
-    m = motion.fema_p695(1111).baseline_corrected().bandpassed(0.1, 25.0).resampled(0.002).scaled_to_pga(0.6)
+    m = motion.fema_p695(1111).baseline_corrected().bandpassed(0.1, 25.0).resampled(0.002).scaled_to_pga(0.6, unit="g")
     assert m.dt == 0.002 and m.pga == pytest.approx(0.6 * motion.G)
     assert len(m.metadata["processing"]) == 4
     assert Path(m.metadata["source"].split()[0]).name  # a source is stated

@@ -196,9 +196,8 @@ def main() -> int:
     engine_wall = time.perf_counter() - wall
     start = record_start(case)
     post_dir = out / "post"
-    # The base is held vertically, so the vertical surface/base ratio divides by zero; it is not used.
-    with np.errstate(divide="ignore"):
-        post(out, post_dir, start=start, fmax=25.0)
+    # Smoothed as the figure states; the base is held vertically, so post leaves tf_z NaN (unused).
+    post(out, post_dir, start=start, fmax=25.0, smooth=40.0)
     surface_motion(out, start, out / "surface_motion.png")
     peaks = spectra_figure(post_dir, out / "spectra.png")
     resonances = transfer_figure(case, summary, post_dir, out / "transfer_function.png")

@@ -27,13 +27,14 @@ per metre of model depth.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import numpy as np
 
 from . import _core
-from .case import load_case
+from .case import load_case, prepare_case
 
 
 def run(case: str | Path | Mapping[str, Any], out: str | Path, progress: bool = True) -> dict:
@@ -41,11 +42,27 @@ def run(case: str | Path | Mapping[str, Any], out: str | Path, progress: bool = 
 
     Writes ``elements.pvd`` + ``vtk/frame_*.vtp`` (ParaView), ``energy.csv``,
     ``sensor_<name>.csv``, ``elements_final.csv``, ``links_final.csv`` (crack map data, see
-    :func:`exdem.plots.crack_map`) and ``summary.json``.
+    :func:`exdem.plots.crack_map`) and ``summary.json`` (with ``motions``: each ground motion's
+    source, scale and PGA). Each ground motion of the case is written, before the run, as
+    ``motion_<field>.csv`` (``time,acceleration``: model time in s, the delay included, and m/s²).
     """
-    text, fmt = load_case(case)
-    Path(out).mkdir(parents=True, exist_ok=True)
+    text, fmt, histories = prepare_case(case)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_motion_histories(out, histories)
     return _core.run_case(text, str(out), format=fmt, progress=progress)
+
+
+def _write_motion_histories(out: Path, histories: dict) -> None:
+    # A motion_*.csv left by an earlier run in this folder would pass for one of this run's.
+    for stale in list(out.glob("motion_*.csv")) + list(out.glob(".motion_*.csv.tmp")):
+        if stale.is_file():
+            stale.unlink()
+    for name, (time, accel) in histories.items():
+        rows = ["time,acceleration"] + [f"{t!r},{a!r}" for t, a in zip(time.tolist(), accel.tolist())]
+        tmp = out / f".{name}.tmp"
+        tmp.write_text("\n".join(rows) + "\n")
+        os.replace(tmp, out / name)  # atomic: a reader never sees half a file
 
 
 def check(case: str | Path | Mapping[str, Any]) -> dict:

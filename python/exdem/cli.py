@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
 from . import __version__
 from ._core import InputError, UnstableError
-from .api import check, run, verify
+from .api import Simulation, check, run, verify
+from .setup_checks import case_document, setup_warnings
 
 
 def _finite(x):
@@ -18,9 +20,16 @@ def _finite(x):
 
 
 def _cmd_run(args) -> int:
-    summary = run(args.case, args.out, progress=sys.stderr.isatty())
-    print(f"{summary['elements']} elements, {summary['steps']} steps in {summary['wall_time_s']:.1f} s")
+    # The engine draws a bar on a terminal and prints a plain progress line every 10 s otherwise.
+    summary = run(args.case, args.out, progress=True)
+    for s in summary["stages"]:
+        if s.get("equilibrium"):
+            print(f"stage {s['name']}: until_unbalanced = {s['until_unbalanced']:g} {s['equilibrium']} (unbalanced ratio {s['unbalanced_ratio']:.2e} after {s['steps']} steps)")
+    for warning in summary.get("warnings", []):
+        print(f"warning: {warning}")
     print(f"results in {args.out}: elements.pvd (ParaView), energy.csv, summary.json")
+    warned = f", {len(summary['warnings'])} warning(s) above" if summary.get("warnings") else ""
+    print(f"{summary['elements']} elements, {summary['steps']} steps in {summary['wall_time_s']:.1f} s{warned}")
     return 0
 
 
@@ -30,42 +39,21 @@ def _cmd_check(args) -> int:
     print(f"elements: {s['elements']}   links: {s['links']}   walls: {s['walls']}   materials: {s['materials']}")
     for name, count, porosity, coordination in s["regions"]:
         print(f"  region {name}: {count} elements, porosity {porosity:.4f}, mean coordination {coordination:.2f}")
+    doc = case_document(args.case)
+    groups = Simulation(args.case).groups
+    for m in doc.get("member", []):
+        print(f"  member {m['name']}: {len(groups[m['name']])} elements")
+    for b in doc.get("bars", []):
+        print(f"  bars {b['name']}: {len(groups[b['name']])} nodes in region {b['region']}")
     print(f"dt: {s['dt']:.4e} s   critical 2/ω_max: {s['dt_critical']:.4e} s   CFL d_min/v_p: {s['dt_cfl']:.4e} s")
     if not s["power_converged"]:
         print(f"warning: the power iteration for ω_max stopped unconverged after {s['power_iterations']} iterations; the critical step may be too long: lower time.safety or give time.dt")
     stages = ", ".join(f"{n} ({k} steps)" for n, k in s["stages"])
     print(f"stages: {stages}")
     print(f"steps: {s['steps']}   estimated run time: {s['estimated_run_time_s']:.1f} s")
-    if s["links"]:
-        for warning in _unlinked_neighbours(args.case, [r[0] for r in s["regions"]]):
-            print(f"warning: {warning}")
+    for warning in setup_warnings(doc, Simulation(args.case)):  # a fresh model: check ran steps
+        print(f"warning: {warning}")
     return 0
-
-
-def _unlinked_neighbours(case, regions: list[str]) -> list[str]:
-    """Regions that touch but share no link: with a continuum law they would not hold together
-    (e.g. a lattice layer whose first row sits too far above the layer below)."""
-    import numpy as np
-
-    from .api import Simulation
-
-    sim = Simulation(case)
-    groups, links, pos, r = sim.groups, sim.links, sim.position, sim.radius
-    owner = np.full(sim.n, -1)
-    for k, name in enumerate(regions):
-        owner[groups[name]] = k
-    pairs = {tuple(sorted(p)) for p in owner[links].tolist() if p[0] != p[1]} if len(links) else set()
-    out = []
-    for a in range(len(regions)):
-        for b in range(a + 1, len(regions)):
-            ia, ib = groups[regions[a]], groups[regions[b]]
-            # Outlines that touch leave at most about 2r + √3 r between the nearest centres.
-            reach = 4.0 * max(r[ia].max(), r[ib].max())
-            lo_a, hi_a, lo_b, hi_b = pos[ia].min(0), pos[ia].max(0), pos[ib].min(0), pos[ib].max(0)
-            touching = np.all(lo_a - reach <= hi_b) and np.all(lo_b - reach <= hi_a)
-            if touching and (a, b) not in pairs:
-                out.append(f"regions {regions[a]} and {regions[b]} touch but share no link; raise links.gap_tolerance if they should hold together")
-    return out
 
 
 def _cmd_verify(args) -> int:
@@ -102,16 +90,39 @@ def _cmd_modes(args) -> int:
 def _cmd_post(args) -> int:
     from .post import post
 
-    written = post(args.dir, out=args.out, start=args.start, fmax=args.fmax, b=args.b, figures=not args.no_figures)
-    folder = written[0].parent
-    print(f"{len(written)} files in {folder}:")
+    written = post(args.dir, out=args.out, start=args.start, fmax=args.fmax, smooth=args.smooth, damping=args.damping,
+                   tf=args.tf, figures=not args.no_figures, animate=args.animate)  # fmt: skip
+    info = json.loads(written[-1].read_text())  # post.json: what was used
+    print(f"start {info['start_s']:g} s ({info['start_from']}), damping {100 * info['damping']:g} %, Fourier spectra and transfer functions {info['smoothing']}")
+    for note in info["notes"]:
+        print(f"note: {note}")
+    print(f"{len(written)} files in {written[-1].parent}:")
     for p in written:
         print(f"  {p.name}")
     return 0
 
 
+EXIT_STATUSES = """exit status: 0 done; 1 `exdem verify`: a case failed; 2 input error (a bad case, record or
+option: one line `exdem: error: <field> = <value>: <rule>`); 3 the run became unstable; 4 a file
+could not be read or written; 5 an internal error of exdem (please report it with the case);
+130 interrupted."""
+
+
+def _one_line(text: str) -> str:
+    """A message on one line: control characters and line separators (in names and values the
+    engine echoes) written as escapes, ``\\n``, ``\\x00``, …"""
+    return re.sub(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]", lambda m: repr(m.group())[1:-1], str(text))
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line (status 2), like every other error of exdem."""
+
+    def error(self, message):
+        self.exit(2, _one_line(f"exdem: error: {message} (usage: {' '.join(self.format_usage().split()[1:])})") + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="exdem", description="2-D Extended Distinct Element Method")
+    parser = _Parser(prog="exdem", description="2-D Extended Distinct Element Method", epilog=EXIT_STATUSES)
     parser.add_argument("--version", action="version", version=f"exdem {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run every stage of a case file")
@@ -130,13 +141,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--count", type=int, default=6, help="how many of the lowest modes (default 6)")
     p.add_argument("--out", type=Path, default=Path("modes"), help="output folder (default: ./modes)")
     p.set_defaults(func=_cmd_modes)
-    p = sub.add_parser("post", help="response spectra, Fourier spectra and surface/base transfer function of a run's sensors")
+    p = sub.add_parser("post", help="response spectra, Fourier spectra, transfer functions, drift, crack map (and animation) of a run")
     p.add_argument("dir", type=Path, help="run output folder (with sensor_*.csv)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: DIR/post)")
-    p.add_argument("--start", type=float, default=0.0, help="drop history rows before this time, s (e.g. a gravity stage)")
+    p.add_argument("--start", type=float, default=None,
+                   help="first time used, s; drift is zeroed there (default: where the record starts, from summary.json: "
+                        "the earliest motion delay, else the end of the first of two or more stages, else 0)")
     p.add_argument("--fmax", type=float, default=50.0, help="highest frequency of the Fourier spectra, Hz (default 50)")
-    p.add_argument("--b", type=float, default=40.0, help="Konno–Ohmachi bandwidth coefficient (default 40)")
-    p.add_argument("--no-figures", action="store_true", help="write CSV only")
+    p.add_argument("--smooth", "--b", dest="smooth", type=float, default=None, metavar="B",
+                   help="Konno–Ohmachi smoothing of Fourier spectra and transfer functions, bandwidth B (e.g. 40; default: raw)")
+    p.add_argument("--damping", type=float, default=0.05, help="damping ratio of the response spectra, a fraction (default 0.05)")
+    p.add_argument("--tf", action="append", metavar="A/B",
+                   help="transfer function |A| / |B| between two named sensors; repeatable (default: surface/base when both exist)")
+    p.add_argument("--animate", action="store_true", help="also animation.gif of the VTK frames, coloured by displacement since the start")
+    p.add_argument("--no-figures", action="store_true", help="write CSV only (no PNG, no crack map)")
     p.set_defaults(func=_cmd_post)
     # `exdem bench ...` hands its own options to exdem.bench (listed here for the help text).
     sub.add_parser("bench", help="speed on the shared peer benchmark problem: exdem bench --help")
@@ -146,20 +164,38 @@ def main(argv: list[str] | None = None) -> int:
 
         return bench(argv[1:])
     args = parser.parse_args(argv)
+
+    def say(message: str) -> None:
+        print(_one_line(message), file=sys.stderr)
+
     try:
         return args.func(args)
     except (InputError, FileNotFoundError) as e:
-        print(f"exdem: error: {e}", file=sys.stderr)
+        say(f"exdem: error: {e}")
         return 2
     except UnstableError as e:
-        print(f"exdem: {e}", file=sys.stderr)
+        say(f"exdem: {e}")
         return 3
     except OSError as e:
-        print(f"exdem: {e}", file=sys.stderr)
+        say(f"exdem: {e}")
         return 4
     except KeyboardInterrupt:
-        print("exdem: interrupted", file=sys.stderr)
+        say("exdem: interrupted")
         return 130
+    except RecursionError:
+        say("exdem: error: the input is nested too deeply (tables or arrays within each other)")
+        return 2
+    except MemoryError:
+        say("exdem: error: out of memory: the case, or a record file it names, is too large for this machine")
+        return 2
+    except Exception as e:  # a cause not caught where it arises: a bug, but never a traceback
+        say(f"exdem: error: internal error ({type(e).__name__}: {e}); please report it with the case")
+        return 5
+    except BaseException as e:  # pyo3's PanicException: a bug in the engine (its message is above)
+        if type(e).__name__ != "PanicException":
+            raise
+        say(f"exdem: error: internal error of the engine (panic: {e}); please report it with the case")
+        return 5
 
 
 if __name__ == "__main__":

@@ -142,6 +142,9 @@ pub struct AbsorbingBoundary {
     pub input: [Option<TimeFunction>; 2],
     /// Axis of the edge's outward normal (0 = x, 1 = z).
     pub normal_axis: usize,
+    /// The material of the half-space beyond the edge (its impedance ρV); `None`: each edge
+    /// element's own.
+    pub half_space: Option<u32>,
 }
 
 /// Each point's share of a line through the sorted positions `s`: half the distance to its
@@ -171,12 +174,12 @@ pub fn edge_shares(model: &crate::model::Model, elements: &[u32], along: usize) 
 
 /// Lysmer–Kuhlemeyer dashpots (N s/m along x and z) of elements with edge shares `length` (m) on an
 /// edge with outward normal along `normal_axis`: ρV_p L l normal to the edge, ρV_s L l along it.
-pub fn lysmer_dashpots(model: &crate::model::Model, elements: &[u32], length: &[f64], normal_axis: usize) -> Vec<[f64; 2]> {
+pub fn lysmer_dashpots(model: &crate::model::Model, elements: &[u32], length: &[f64], normal_axis: usize, half_space: Option<u32>) -> Vec<[f64; 2]> {
     elements
         .iter()
         .zip(length)
         .map(|(&i, &l)| {
-            let m = model.material_of(i as usize);
+            let m = half_space.map_or_else(|| model.material_of(i as usize), |k| &model.materials[k as usize]);
             let (vp, vs) = (m.p_wave_speed(model.plane), (m.shear_modulus() / m.density).sqrt());
             let mut c = [0.0; 2];
             c[normal_axis] = m.density * vp * l * model.depth;
@@ -190,17 +193,22 @@ impl AbsorbingBoundary {
     /// Dashpots for `elements` on an edge with outward normal along `normal_axis` (0 = x, 1 = z):
     /// each element's share of the edge ([`edge_shares`]) times the model depth.
     pub fn lysmer(model: &crate::model::Model, group: &str, elements: Vec<u32>, normal_axis: usize, input: [Option<TimeFunction>; 2]) -> Result<AbsorbingBoundary> {
+        Self::lysmer_on(model, group, elements, normal_axis, input, None)
+    }
+
+    /// [`Self::lysmer`] with the impedance of the material `half_space` beyond the edge.
+    pub fn lysmer_on(model: &crate::model::Model, group: &str, elements: Vec<u32>, normal_axis: usize, input: [Option<TimeFunction>; 2], half_space: Option<u32>) -> Result<AbsorbingBoundary> {
         if elements.is_empty() {
             return Err(Error::input(format!("absorbing[{group}].group"), group, "the group is empty"));
         }
         let (order, length) = edge_shares(model, &elements, 1 - normal_axis);
-        let dashpot = lysmer_dashpots(model, &order, &length, normal_axis);
+        let dashpot = lysmer_dashpots(model, &order, &length, normal_axis, half_space);
         for (d, f) in input.iter().enumerate() {
             if let Some(f) = f {
                 f.validate(&format!("absorbing[{group}].input[{d}]"))?;
             }
         }
-        Ok(AbsorbingBoundary { group: group.to_string(), elements: order, dashpot, input, normal_axis })
+        Ok(AbsorbingBoundary { group: group.to_string(), elements: order, dashpot, input, normal_axis, half_space })
     }
 }
 
@@ -233,6 +241,15 @@ mod tests {
         for c in &b.dashpot {
             assert!((c[0] - 2000.0 * vs * 0.1).abs() < 1e-9 * c[0]);
             assert!((c[1] - 2000.0 * vp * 0.1).abs() < 1e-9 * c[1]);
+        }
+        // A half-space of another material: its impedance, not the edge elements' own.
+        let rock = crate::material::Material { youngs_modulus: 8.0 * mat.youngs_modulus, density: 2.0 * mat.density, ..mat.clone() };
+        m.materials.push(rock.clone());
+        let on_rock = AbsorbingBoundary::lysmer_on(&m, "base", vec![3, 1, 0, 2], 1, [None, None], Some(1)).unwrap();
+        let (vs_rock, vp_rock) = ((rock.shear_modulus() / rock.density).sqrt(), rock.p_wave_speed(crate::material::Plane::Strain));
+        for c in &on_rock.dashpot {
+            assert!((c[0] - rock.density * vs_rock * 0.1).abs() < 1e-9 * c[0]);
+            assert!((c[1] - rock.density * vp_rock * 0.1).abs() < 1e-9 * c[1]);
         }
     }
 }

@@ -13,6 +13,7 @@ use crate::laws::elastic_wave::{ElasticWave, ElasticWaveParams, FailureCriterion
 use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
 use crate::laws::pore_springs::{calibrate, ElasticConstants, PoreSpringParams, PoreSprings};
 use crate::laws::embedded_bars::{self, Bar, BondLaw, EmbeddedBars};
+use crate::laws::interface::{interface, InterfaceParams};
 use crate::laws::Breakage;
 use crate::laws::reinforcement::{BarSteel, Reinforcement};
 use crate::laws::Interaction;
@@ -60,6 +61,10 @@ pub struct CaseFile {
     pub sensor: Vec<SensorSpec>,
     #[serde(default)]
     pub output: OutputSpec,
+    /// The ground motions the Python side resolved into tables (record, scale, PGA, …), copied
+    /// into summary.json as they are.
+    #[serde(default)]
+    pub motions: Vec<serde_json::Value>,
 }
 
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
@@ -176,6 +181,9 @@ pub struct RegionSpec {
     /// [x0, z0, x1, z1]
     pub rectangle: Option<[f64; 4]>,
     pub polygon: Option<Vec<[f64; 2]>>,
+    /// Polygons cut out of the rectangle or polygon (tunnels, culverts, openings).
+    #[serde(default)]
+    pub holes: Vec<Vec<[f64; 2]>>,
     pub radius: Option<f64>,
     pub rmin: Option<f64>,
     pub rmax: Option<f64>,
@@ -244,12 +252,35 @@ pub struct LawsSpec {
     pub pore_springs: Option<PoreSpringsSpec>,
     pub reinforcement: Option<ReinforcementSpec>,
     pub bars: Option<BarsLawSpec>,
+    pub interface: Option<InterfaceSpec>,
 }
 
 impl Default for LawsSpec {
     fn default() -> Self {
-        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), elastic_wave: None, pore_springs: None, reinforcement: None, bars: None }
+        LawsSpec { element_springs: Some(ElementSpringsSpec::default()), elastic_wave: None, pore_springs: None, reinforcement: None, bars: None, interface: None }
     }
+}
+
+/// `[laws.interface]`: structure bonded to soil until its links fail (docs/case-format.md).
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct InterfaceSpec {
+    /// Pairs of regions or members whose links the interface carries.
+    pub between: Vec<[String; 2]>,
+    /// α of k_n = α M w l / d (M, d of the softer material).
+    #[serde(default = "interface_stiffness")]
+    pub stiffness: f64,
+    /// Strengths; absent: the softer material's.
+    pub tensile_strength: Option<f64>,
+    pub cohesion: Option<f64>,
+    pub friction_angle: Option<f64>,
+    #[serde(default = "brittle")]
+    pub breakage: BreakageSpec,
+    pub fracture_energy: Option<f64>,
+}
+
+fn interface_stiffness() -> f64 {
+    crate::laws::interface::DEFAULT_INTERFACE_STIFFNESS
 }
 
 /// `[laws.elastic_wave]`: the Suzuki–Hakuno continuum law on the links (docs/case-format.md, `[laws.elastic_wave]`).
@@ -281,6 +312,9 @@ pub struct ElasticWaveSpec {
     /// Regions whose elements form the continuum (default: all); links to other elements are
     /// left to the other laws.
     pub regions: Option<Vec<String>>,
+    /// μ_c / μ of the tie between each disc's rotation and the continuum's (0: free discs).
+    #[serde(default = "rotation_tie")]
+    pub rotation_tie: f64,
 }
 
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -303,6 +337,9 @@ fn p_wave() -> PaperModulus {
 }
 fn hourglass() -> f64 {
     crate::laws::elastic_wave::DEFAULT_HOURGLASS
+}
+fn rotation_tie() -> f64 {
+    crate::laws::elastic_wave::DEFAULT_ROTATION_TIE
 }
 
 /// Steel of the reinforcing bars of `[[member]]`s with `bar_area`.
@@ -601,6 +638,8 @@ pub struct AbsorbingSpec {
     pub input_z: Option<TableSpec>,
     #[serde(default = "outcrop")]
     pub input_kind: InputKind,
+    /// The material of the half-space beyond the edge; default: each edge element's own.
+    pub material: Option<String>,
 }
 
 fn outcrop() -> InputKind {
@@ -675,6 +714,25 @@ pub struct StageSpec {
     pub walls: Option<Vec<String>>,
     /// End the stage early once the unbalanced-force ratio falls below this value.
     pub until_unbalanced: Option<f64>,
+    /// Seconds over which gravity grows linearly from zero to full at the stage's start.
+    pub gravity_ramp: Option<f64>,
+    /// `false` holds off link breaking during the stage (a gravity set-up that must not crack).
+    #[serde(default = "yes")]
+    pub breakage: bool,
+    /// Damping of named regions, members or groups, replacing the stage's own on their elements.
+    #[serde(default)]
+    pub region_damping: Vec<RegionDampingSpec>,
+    /// A group whose mean velocity the mass-proportional damping is relative to (a rigid base).
+    pub damping_relative_to: Option<String>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RegionDampingSpec {
+    /// Region, member or group names.
+    pub regions: Vec<String>,
+    pub mass_damping: Option<f64>,
+    pub rayleigh: Option<RayleighSpec>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -797,6 +855,10 @@ pub struct Stage {
     pub gravity: bool,
     pub walls: Option<Vec<String>>,
     pub until_unbalanced: Option<f64>,
+    pub gravity_ramp: Option<f64>,
+    pub breakage: bool,
+    /// Per-element damping (from `region_damping` or `damping_relative_to`), replacing α and β.
+    pub damping_field: Option<crate::simulation::DampingField>,
 }
 
 /// A sensor: a weighted mean of some elements' motion and fields.
@@ -842,6 +904,85 @@ pub struct Prepared {
     pub gravity: [f64; 2],
     /// Porosity and coordination of each region as built.
     pub regions: Vec<(String, packing::PackingStats)>,
+    /// The names behind the `region` codes of the outputs: regions, members, then bars.
+    pub region_names: Vec<String>,
+    pub motions: Vec<serde_json::Value>,
+}
+
+/// Rayleigh coefficients from a ratio and two frequencies, checked.
+fn rayleigh(at: &str, r: &RayleighSpec) -> Result<Damping> {
+    if !(r.ratio > 0.0 && r.ratio < 1.0) {
+        return Err(Error::input(format!("{at}.ratio"), r.ratio, "must be in (0, 1)"));
+    }
+    let [f1, f2] = r.frequencies;
+    if !(f1 > 0.0 && f2 > f1 && f2.is_finite()) {
+        return Err(Error::input(format!("{at}.frequencies"), format!("[{f1}, {f2}]"), "need 0 < f1 < f2 (Hz)"));
+    }
+    Ok(Damping::rayleigh(r.ratio, f1, f2))
+}
+
+impl CaseFile {
+    /// The per-element damping of a stage with `region_damping` or `damping_relative_to`: the
+    /// stage's own α, β everywhere, replaced on the elements each entry names.
+    fn damping_field(&self, at: &str, s: &StageSpec, base: &Damping, sim: &mut Simulation, group_refs: &[&str]) -> Result<Option<crate::simulation::DampingField>> {
+        if s.region_damping.is_empty() && s.damping_relative_to.is_none() {
+            return Ok(None);
+        }
+        let n = sim.model.elements.len();
+        let mut field = crate::simulation::DampingField {
+            alpha: vec![base.mass_proportional; n],
+            sqrt_beta: vec![base.stiffness_proportional.sqrt(); n],
+            relative_to: Vec::new(),
+        };
+        let mut owner: Vec<Option<usize>> = vec![None; n];
+        for (k, r) in s.region_damping.iter().enumerate() {
+            let here = format!("{at}.region_damping[{k}]");
+            let d = match (&r.rayleigh, r.mass_damping) {
+                (Some(ray), None) => rayleigh(&format!("{here}.rayleigh"), ray)?,
+                (None, Some(a)) if a >= 0.0 && a.is_finite() => Damping { mass_proportional: a, ..Damping::default() },
+                (None, Some(a)) => return Err(Error::input(format!("{here}.mass_damping"), a, "must be >= 0 (1/s)")),
+                _ => return Err(Error::input(format!("{here}.rayleigh"), "(missing)", "give exactly one of rayleigh or mass_damping")),
+            };
+            if r.regions.is_empty() {
+                return Err(Error::input(format!("{here}.regions"), "[]", "name at least one region, member or group"));
+            }
+            for name in &r.regions {
+                let g = lookup(format!("{here}.regions"), name, group_refs)?;
+                for &i in &sim.model.groups.members[g] {
+                    let i = i as usize;
+                    if let Some(other) = owner[i].filter(|&o| o != k) {
+                        return Err(Error::input(format!("{here}.regions"), name, format!("element {i} is already damped by {at}.region_damping[{other}]; name each element once")));
+                    }
+                    owner[i] = Some(k);
+                    field.alpha[i] = d.mass_proportional;
+                    field.sqrt_beta[i] = d.stiffness_proportional.sqrt();
+                }
+            }
+        }
+        if let Some(name) = &s.damping_relative_to {
+            let g = lookup(format!("{at}.damping_relative_to"), name, group_refs)?;
+            field.relative_to = sim.model.groups.members[g].clone();
+        }
+        Ok(Some(field))
+    }
+}
+
+impl Prepared {
+    /// Apply a stage's damping, gravity (or its ramp), breakage and walls to the simulation.
+    pub fn enter_stage(&mut self, stage: &Stage) {
+        let sim = &mut self.sim;
+        sim.damping = stage.damping;
+        sim.damping_field.clone_from(&stage.damping_field);
+        match (stage.gravity, stage.gravity_ramp) {
+            (true, Some(ramp)) => sim.ramp_gravity(self.gravity, ramp),
+            (true, None) => sim.set_gravity(self.gravity),
+            (false, _) => sim.set_gravity([0.0, 0.0]),
+        }
+        sim.breakage = stage.breakage;
+        sim.stage_start.clone_from(&sim.model.elements.position);
+        let walls = stage.walls.clone();
+        sim.set_active_walls(&|name| walls.as_ref().map_or(true, |w| w.iter().any(|n| n == name)));
+    }
 }
 
 fn positive(field: String, v: f64) -> Result<f64> {
@@ -890,12 +1031,21 @@ fn region_domain(at: &str, r: &RegionSpec) -> Result<Option<Polygon>> {
             Polygon::rectangle(*x0, *z0, *x1, *z1)
         }
         (None, Some(v)) => {
-            let poly = Polygon { vertices: v.clone() };
+            let poly = Polygon { vertices: v.clone(), holes: Vec::new() };
             poly.validate().map_err(|m| Error::input(format!("{at}.polygon"), format!("{} vertices", v.len()), m))?;
             poly
         }
-        (None, None) => return Ok(None),
+        (None, None) if r.holes.is_empty() => return Ok(None),
+        (None, None) => return Err(Error::input(format!("{at}.holes"), format!("{} holes", r.holes.len()), "holes need a rectangle or polygon to cut them from")),
     };
+    if r.holes.is_empty() {
+        return Ok(Some(poly));
+    }
+    for (k, h) in r.holes.iter().enumerate() {
+        finite_all(&format!("{at}.holes[{k}]"), &h.iter().flatten().copied().collect::<Vec<_>>())?;
+    }
+    let poly = Polygon { holes: r.holes.iter().map(|h| Polygon { vertices: h.clone(), holes: Vec::new() }).collect(), ..poly };
+    poly.validate_with_holes().map_err(|m| Error::input(format!("{at}.holes"), format!("{} holes", r.holes.len()), m))?;
     Ok(Some(poly))
 }
 
@@ -1218,13 +1368,14 @@ fn bond_law(spec: &BondSpec, compressive_strength: Option<f64>) -> Result<BondLa
 /// link would only hide its pair from contact (e.g. a footing resting on the soil touches it
 /// through the element springs). `scopes` has one entry per link law: `None` when the law is
 /// off, `Some(None)` when it covers every element.
-fn keep_carried_links(model: &mut Model, scopes: &[Option<Option<Vec<u32>>>]) {
+fn keep_carried_links(model: &mut Model, scopes: &[Option<Option<Vec<u32>>>], between: &[[u32; 2]]) {
     let on: Vec<&Option<Vec<u32>>> = scopes.iter().flatten().collect();
     if on.is_empty() || on.iter().any(|s| s.is_none()) {
         return;
     }
     let region = &model.elements.region;
-    let carried = |p: &[u32; 2]| on.iter().flat_map(|s| s.as_ref()).any(|r| p.iter().all(|&i| r.contains(&region[i as usize])));
+    let across = |p: &[u32; 2]| crate::laws::interface::crosses(between, region[p[0] as usize], region[p[1] as usize]);
+    let carried = |p: &[u32; 2]| across(p) || on.iter().flat_map(|s| s.as_ref()).any(|r| p.iter().all(|&i| r.contains(&region[i as usize])));
     let kept: Vec<[u32; 2]> = model.links.pairs.iter().filter(|p| carried(p)).copied().collect();
     if kept.len() < model.links.len() {
         model.links = Links::from_pairs(&model.elements, kept);
@@ -1404,7 +1555,23 @@ impl CaseFile {
         let wave_law = self.laws.elastic_wave.as_ref().filter(|ew| ew.enabled);
         let wave_scope = wave_law.map(|ew| scope("laws.elastic_wave.regions", &ew.regions)).transpose()?;
         let pore_scope = pore_springs.map(|ps| scope("laws.pore_springs.regions", &ps.regions)).transpose()?;
-        keep_carried_links(&mut model, &[wave_scope.clone(), pore_scope.clone()]);
+        let between = match &self.laws.interface {
+            Some(it) => it
+                .between
+                .iter()
+                .enumerate()
+                .map(|(k, [a, b])| {
+                    let at = format!("laws.interface.between[{k}]");
+                    let pair = [lookup(at.clone(), a, &scope_names)? as u32, lookup(at.clone(), b, &scope_names)? as u32];
+                    if pair[0] == pair[1] {
+                        return Err(Error::input(at, a, "an interface joins two different regions"));
+                    }
+                    Ok(pair)
+                })
+                .collect::<Result<Vec<_>>>()?,
+            None => Vec::new(),
+        };
+        keep_carried_links(&mut model, &[wave_scope.clone(), pore_scope.clone()], &between);
         // Bar nodes come after the links, so that they take none.
         let embedded = match (&self.laws.bars, self.bars.is_empty()) {
             (Some(law), false) => Some((law, place_bars(&self.bars, law, &mut model, &region_names, self.region.len() + self.member.len())?)),
@@ -1431,6 +1598,9 @@ impl CaseFile {
         if let Some(ew) = wave_law {
             if !(ew.hourglass >= 0.0 && ew.hourglass.is_finite()) {
                 return Err(Error::input("laws.elastic_wave.hourglass", ew.hourglass, "must be a finite number >= 0"));
+            }
+            if !(ew.rotation_tie >= 0.0 && ew.rotation_tie.is_finite()) {
+                return Err(Error::input("laws.elastic_wave.rotation_tie", ew.rotation_tie, "must be a finite number >= 0 (μ_c / μ)"));
             }
             if model.links.is_empty() {
                 return Err(Error::input("laws.elastic_wave", "no links", "the elastic-wave law acts on links: add a [links] table (gap_tolerance) that links the elements"));
@@ -1461,11 +1631,39 @@ impl CaseFile {
                 shear_fracture_energy,
                 criterion,
                 regions,
+                rotation_tie: ew.rotation_tie,
             };
             laws.push(Box::new(ElasticWave::new(&model, params)));
         }
         if let Some(ps) = pore_springs {
             laws.push(Box::new(PoreSprings::new(&model, pore_spring_params(ps, &model, pore_scope.flatten())?)));
+        }
+        if let Some(it) = &self.laws.interface {
+            let at = "laws.interface";
+            if !(it.stiffness > 0.0 && it.stiffness.is_finite()) {
+                return Err(Error::input(format!("{at}.stiffness"), it.stiffness, "must be a finite number > 0 (α of k_n = α M w l / d)"));
+            }
+            for (key, value) in [("tensile_strength", it.tensile_strength), ("cohesion", it.cohesion)] {
+                if let Some(v) = value.filter(|v| !(*v >= 0.0 && v.is_finite())) {
+                    return Err(Error::input(format!("{at}.{key}"), v, "must be a finite number >= 0 (Pa)"));
+                }
+            }
+            if let Some(phi) = it.friction_angle.filter(|p| !(*p >= 0.0 && *p < 90.0)) {
+                return Err(Error::input(format!("{at}.friction_angle"), phi, "must be in [0, 90) degrees"));
+            }
+            let e = &model.elements;
+            if !model.links.pairs.iter().any(|&[i, j]| crate::laws::interface::crosses(&between, e.region[i as usize], e.region[j as usize])) {
+                return Err(Error::input(format!("{at}.between"), format!("{:?}", it.between), "no link joins these regions: raise links.gap_tolerance or move the elements together"));
+            }
+            let params = InterfaceParams {
+                between,
+                stiffness: it.stiffness,
+                tensile_strength: it.tensile_strength,
+                cohesion: it.cohesion,
+                friction_angle: it.friction_angle,
+                breakage: breakage(at, it.breakage, it.fracture_energy)?,
+            };
+            laws.push(Box::new(interface(&model, &params)));
         }
         match (&self.laws.reinforcement, bars.is_empty()) {
             (Some(r), false) => {
@@ -1570,7 +1768,9 @@ impl CaseFile {
             if let Some(&i) = elements.iter().find(|&&i| sim.model.elements.prescribed[i as usize] & both == both) {
                 return Err(Error::input(format!("{at}.group"), &a.group, format!("element {i} has both x and z prescribed; an absorbing edge needs a free dof")));
             }
-            boundaries.push(AbsorbingBoundary::lysmer(&sim.model, &a.group, elements, axis, [table(&a.input_x), table(&a.input_z)])?);
+            let names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
+            let half_space = a.material.as_ref().map(|m| lookup(format!("{at}.material"), m, &names).map(|k| k as u32)).transpose()?;
+            boundaries.push(AbsorbingBoundary::lysmer_on(&sim.model, &a.group, elements, axis, [table(&a.input_x), table(&a.input_z)], half_space)?);
         }
         sim.set_absorbing(boundaries);
         let mut ties = Vec::new();
@@ -1620,28 +1820,25 @@ impl CaseFile {
             if !(s.mass_damping >= 0.0 && s.mass_damping.is_finite()) {
                 return Err(Error::input(format!("{at}.mass_damping"), s.mass_damping, "must be >= 0 (1/s)"));
             }
-            let mut damping = Damping { mass_proportional: s.mass_damping, local: s.local_damping, stiffness_proportional: 0.0 };
-            if let Some(r) = &s.rayleigh {
-                if s.mass_damping > 0.0 {
-                    return Err(Error::input(format!("{at}.rayleigh"), "with mass_damping", "give either rayleigh or mass_damping"));
-                }
-                if !(r.ratio > 0.0 && r.ratio < 1.0) {
-                    return Err(Error::input(format!("{at}.rayleigh.ratio"), r.ratio, "must be in (0, 1)"));
-                }
-                let [f1, f2] = r.frequencies;
-                if !(f1 > 0.0 && f2 > f1 && f2.is_finite()) {
-                    return Err(Error::input(format!("{at}.rayleigh.frequencies"), format!("[{f1}, {f2}]"), "need 0 < f1 < f2 (Hz)"));
-                }
-                damping = Damping { local: s.local_damping, ..Damping::rayleigh(r.ratio, f1, f2) };
-                let omega = 2.0 / critical.dt_critical;
-                let limit = damping.critical_step(omega);
-                if sim.dt > limit {
-                    return Err(Error::input(
-                        format!("{at}.rayleigh"),
-                        format!("β = {:.3e} s", damping.stiffness_proportional),
-                        format!("stiffness damping lowers the critical step to {limit:.4e} s, below dt = {:.4e} s; lower time.safety or time.dt", sim.dt),
-                    ));
-                }
+            let damping = match &s.rayleigh {
+                Some(_) if s.mass_damping > 0.0 => return Err(Error::input(format!("{at}.rayleigh"), "with mass_damping", "give either rayleigh or mass_damping")),
+                Some(r) => Damping { local: s.local_damping, ..rayleigh(&format!("{at}.rayleigh"), r)? },
+                None => Damping { mass_proportional: s.mass_damping, local: s.local_damping, stiffness_proportional: 0.0 },
+            };
+            let damping_field = self.damping_field(&at, s, &damping, &mut sim, &group_refs)?;
+            // Stiffness damping lowers the critical step: check dt against the damped limit.
+            let omega = 2.0 / critical.dt_critical;
+            let (rate, what) = match &damping_field {
+                Some(f) if f.any_stiffness() => (sim.damping_rate(f), format!("{at}.region_damping")),
+                _ => (damping.stiffness_proportional * omega * omega, format!("{at}.rayleigh")),
+            };
+            let limit = crate::simulation::damped_critical_step(omega, rate);
+            if rate > 0.0 && sim.dt > limit {
+                return Err(Error::input(
+                    what,
+                    format!("largest damping rate {rate:.3e} 1/s"),
+                    format!("stiffness damping lowers the critical step to {limit:.4e} s, below dt = {:.4e} s; lower time.safety or time.dt", sim.dt),
+                ));
             }
             if let Some(u) = s.until_unbalanced {
                 if !(u > 0.0 && u < 1.0) {
@@ -1656,7 +1853,23 @@ impl CaseFile {
                     lookup(format!("{at}.walls"), w, &wall_names)?;
                 }
             }
-            stages.push(Stage { name: s.name.clone(), steps, damping, gravity: s.gravity, walls: s.walls.clone(), until_unbalanced: s.until_unbalanced });
+            if let Some(r) = s.gravity_ramp {
+                positive(format!("{at}.gravity_ramp"), r)?;
+                if !s.gravity {
+                    return Err(Error::input(format!("{at}.gravity_ramp"), r, "needs gravity = true in the stage"));
+                }
+            }
+            stages.push(Stage {
+                name: s.name.clone(),
+                steps,
+                damping,
+                gravity: s.gravity,
+                walls: s.walls.clone(),
+                until_unbalanced: s.until_unbalanced,
+                gravity_ramp: s.gravity_ramp,
+                breakage: s.breakage,
+                damping_field,
+            });
         }
 
         unique("sensor", self.sensor.iter().map(|s| s.name.as_str()))?;
@@ -1698,7 +1911,21 @@ impl CaseFile {
         };
         let frame_every = every(self.output.frame_interval, "output.frame_interval", 50)?;
         let history_every = every(self.output.history_interval, "output.history_interval", 2000)?;
-        Ok(Prepared { title: self.title.clone(), sim, stages, sensors, critical, vtk: self.output.vtk, frame_every, history_every, gravity, regions })
+        let region_names = self.region.iter().map(|r| &r.name).chain(self.member.iter().map(|m| &m.name)).chain(self.bars.iter().map(|b| &b.name)).cloned().collect();
+        Ok(Prepared {
+            title: self.title.clone(),
+            sim,
+            stages,
+            sensors,
+            critical,
+            vtk: self.output.vtk,
+            frame_every,
+            history_every,
+            gravity,
+            regions,
+            region_names,
+            motions: self.motions.clone(),
+        })
     }
 }
 

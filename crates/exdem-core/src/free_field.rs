@@ -246,7 +246,7 @@ impl FreeFieldBoundary {
             return Err(Error::input(field, group, format!("shares elements with the absorbing side {}; a side is either absorbing or free-field", b.group)));
         }
         let (order, length) = edge_shares(model, elements, 1);
-        let dashpot = lysmer_dashpots(model, &order, &length, 0);
+        let dashpot = lysmer_dashpots(model, &order, &length, 0, None);
         let area = length.iter().map(|l| l * model.depth).collect();
         // Group the sorted elements into nodes by height.
         let (mut node, mut first) = (Vec::with_capacity(order.len()), vec![0usize]);
@@ -278,7 +278,7 @@ impl FreeFieldBoundary {
             }
             match absorbing.iter().find(|b| b.normal_axis == 1 && b.elements.contains(&lowest)) {
                 Some(b) => {
-                    let m = materials[0];
+                    let m = b.half_space.map_or(materials[0], |k| &model.materials[k as usize]);
                     let speed = if d == 0 { (m.shear_modulus() / m.density).sqrt() } else { m.p_wave_speed(model.plane) };
                     Ok(BaseDof::Absorbing { impedance: m.density * speed, input: b.input[d].clone() })
                 }

@@ -72,7 +72,7 @@ fn sync_dir(_dir: &Path) -> io::Result<()> {
 /// Field names must be unique within `point_data` and within `line_data`.
 /// VTK cell data spans every cell, vertex cells first, so each `line_data` array is written
 /// with one leading filler per point: NaN for float fields (VTK leaves NaN out of colour
-/// ranges), 0 for `Int` fields. Line `i`'s value is therefore cell `points.len() + i`.
+/// ranges), −1 for `Int` fields (no line code). Line `i`'s value is therefore cell `points.len() + i`.
 #[derive(Clone, Debug)]
 pub struct Frame<'a> {
     pub points: &'a [[f64; 2]],
@@ -232,7 +232,8 @@ fn field_array(xml: &mut String, name: &str, field: &Field, leading_fill: usize)
             data_array(xml, "Float64", name, 3, &f64_bytes(all));
         }
         Field::Int(values) => {
-            let all = std::iter::repeat_n(0, leading_fill).chain(values.iter().copied());
+            // −1 on the vertex cells: no code of a line field (link kind 0, contact 1, …) is −1.
+            let all = std::iter::repeat_n(-1, leading_fill).chain(values.iter().copied());
             let bytes = all.flat_map(i32::to_le_bytes).collect::<Vec<_>>();
             data_array(xml, "Int32", name, 1, &bytes);
         }
@@ -612,7 +613,7 @@ mod tests {
             f64s(&payload(&xml, "CellData", "force")),
             bits(&force_cells)
         );
-        assert_eq!(i32s(&payload(&xml, "CellData", "broken")), [0, 0, 0, 0, 1]);
+        assert_eq!(i32s(&payload(&xml, "CellData", "broken")), [-1, -1, -1, 0, 1]);
 
         assert_eq!(i64s(&payload(&xml, "Verts", "connectivity")), [0, 1, 2]);
         assert_eq!(i64s(&payload(&xml, "Verts", "offsets")), [1, 2, 3]);

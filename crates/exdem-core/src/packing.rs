@@ -47,17 +47,19 @@ pub struct Disc {
     pub r: f64,
 }
 
-/// Simple polygon, either orientation.
+/// Simple polygon, either orientation, with optional holes (simple polygons inside it that do
+/// not touch it or each other): the region is the outline minus the holes.
 #[derive(Clone, Debug)]
 pub struct Polygon {
     pub vertices: Vec<[f64; 2]>,
+    pub holes: Vec<Polygon>,
 }
 
 impl Polygon {
     /// Axis-aligned rectangle with opposite corners (x0, z0) and (x1, z1), in either order.
     pub fn rectangle(x0: f64, z0: f64, x1: f64, z1: f64) -> Polygon {
         Polygon {
-            vertices: vec![[x0, z0], [x1, z0], [x1, z1], [x0, z1]],
+            vertices: vec![[x0, z0], [x1, z0], [x1, z1], [x0, z1]], holes: Vec::new(),
         }
     }
 
@@ -115,12 +117,47 @@ impl Polygon {
         Ok(())
     }
 
-    pub fn area(&self) -> f64 {
-        self.signed_area().abs()
+    /// [`Self::validate`] for the outline and each hole, and every hole strictly inside the
+    /// outline, clear of it and of the other holes.
+    pub fn validate_with_holes(&self) -> Result<(), String> {
+        self.validate()?;
+        for (k, h) in self.holes.iter().enumerate() {
+            h.validate().map_err(|m| format!("holes[{k}]: {m}"))?;
+            if !h.holes.is_empty() {
+                return Err(format!("holes[{k}]: a hole has no holes of its own"));
+            }
+            if let Some(v) = h.vertices.iter().find(|&&v| !self.ring_contains(v)) {
+                return Err(format!("holes[{k}]: vertex {v:?} lies outside the outline"));
+            }
+            let rings = std::iter::once(self.vertices.as_slice()).chain(self.holes[..k].iter().map(|o| o.vertices.as_slice()));
+            for (r, ring) in rings.enumerate() {
+                let other = Polygon { vertices: ring.to_vec(), holes: Vec::new() };
+                let cross = (0..h.vertices.len()).any(|i| (0..ring.len()).any(|j| {
+                    let ((a, b), (c, d)) = (h.edge(i), other.edge(j));
+                    segments_intersect(a, b, c, d)
+                }));
+                let nested = r > 0 && (other.ring_contains(h.vertices[0]) || h.ring_contains(ring[0]));
+                if cross || nested {
+                    let what = if r == 0 { "the outline".to_string() } else { format!("holes[{}]", r - 1) };
+                    return Err(format!("holes[{k}] touches or overlaps {what}: holes must lie apart inside the outline"));
+                }
+            }
+        }
+        Ok(())
     }
 
-    /// Even–odd rule; points exactly on the boundary may fall either way.
+    /// The outline's area minus the holes'.
+    pub fn area(&self) -> f64 {
+        self.signed_area().abs() - self.holes.iter().map(Polygon::area).sum::<f64>()
+    }
+
+    /// Inside the outline and outside every hole.
     pub fn contains(&self, p: [f64; 2]) -> bool {
+        self.ring_contains(p) && !self.holes.iter().any(|h| h.ring_contains(p))
+    }
+
+    /// Even–odd rule on the outline alone; points exactly on the boundary may fall either way.
+    fn ring_contains(&self, p: [f64; 2]) -> bool {
         let mut inside = false;
         for i in 0..self.vertices.len() {
             let (a, b) = self.edge(i);
@@ -150,9 +187,25 @@ impl Polygon {
         (lo, hi)
     }
 
+    fn edge_count(&self) -> usize {
+        self.vertices.len() + self.holes.iter().map(|h| h.vertices.len()).sum::<usize>()
+    }
+
+    /// Edge `i` through the outline then the holes, and the orientation sign that turns the
+    /// ring's left normal into the region's inward one.
+    fn ring_edge(&self, mut i: usize) -> (([f64; 2], [f64; 2]), f64) {
+        let outer = self.signed_area().signum();
+        for (ring, sign) in std::iter::once((&self.vertices, outer)).chain(self.holes.iter().map(|h| (&h.vertices, -h.signed_area().signum()))) {
+            if i < ring.len() {
+                return ((ring[i], ring[(i + 1) % ring.len()]), sign);
+            }
+            i -= ring.len();
+        }
+        panic!("edge index past the last ring")
+    }
+
     fn edge(&self, i: usize) -> ([f64; 2], [f64; 2]) {
-        let v = &self.vertices;
-        (v[i], v[(i + 1) % v.len()])
+        self.ring_edge(i).0
     }
 
     /// Positive for counter-clockwise vertices.
@@ -160,10 +213,11 @@ impl Polygon {
         shoelace(&self.vertices)
     }
 
-    /// Nearest boundary point, its distance and the edge it lies on.
+    /// Nearest boundary point (outline or hole), its distance and the edge it lies on (edges
+    /// numbered through the outline, then each hole).
     fn nearest_boundary_point(&self, p: [f64; 2]) -> ([f64; 2], f64, usize) {
         let mut best = (p, f64::INFINITY, 0);
-        for i in 0..self.vertices.len() {
+        for i in 0..self.edge_count() {
             let (a, b) = self.edge(i);
             let e = [b[0] - a[0], b[1] - a[1]];
             let t = (((p[0] - a[0]) * e[0] + (p[1] - a[1]) * e[1]) / (e[0] * e[0] + e[1] * e[1]))
@@ -179,9 +233,9 @@ impl Polygon {
 
     /// Unit normal of edge `i` pointing into the polygon.
     fn inward_normal(&self, i: usize) -> [f64; 2] {
-        let (a, b) = self.edge(i);
+        let ((a, b), sign) = self.ring_edge(i);
         let (ex, ez) = (b[0] - a[0], b[1] - a[1]);
-        let s = self.signed_area().signum() / norm(ex, ez);
+        let s = sign / norm(ex, ez);
         [-ez * s, ex * s]
     }
 
@@ -627,8 +681,12 @@ pub fn tributary_areas(domain: &Polygon, discs: &[Disc]) -> Vec<f64> {
     grid.fill(discs, |d| [d.x, d.z]);
     let mut cell = Vec::new();
     let mut scratch = Vec::new();
+    // The cell within the outline, less the parts of it within each hole.
     (0..discs.len())
-        .map(|i| power_cell_area(domain, discs, &grid, i, rmax, &mut cell, &mut scratch))
+        .map(|i| {
+            let whole = power_cell_area(&domain.vertices, discs, &grid, i, rmax, &mut cell, &mut scratch);
+            whole - domain.holes.iter().map(|h| power_cell_area(&h.vertices, discs, &grid, i, rmax, &mut cell, &mut scratch)).sum::<f64>()
+        })
         .collect()
 }
 
@@ -641,7 +699,7 @@ pub fn tributary_areas(domain: &Polygon, discs: &[Disc]) -> Vec<f64> {
 /// farthest vertex's distance R of the centre, so once every unvisited disc is at least D away
 /// and that lower bound on t reaches R, no further disc can cut the cell and it is exact.
 fn power_cell_area(
-    domain: &Polygon,
+    ring: &[[f64; 2]],
     discs: &[Disc],
     grid: &Grid,
     i: usize,
@@ -651,7 +709,7 @@ fn power_cell_area(
 ) -> f64 {
     let me = discs[i];
     cell.clear();
-    cell.extend(domain.vertices.iter().map(|v| [v[0] - me.x, v[1] - me.z]));
+    cell.extend(ring.iter().map(|v| [v[0] - me.x, v[1] - me.z]));
     let mut reach = farthest(cell);
     let (cx, cz) = grid.cell_coords([me.x, me.z]);
     let (cx, cz) = (cx as isize, cz as isize);
@@ -969,7 +1027,7 @@ mod tests {
                 [2.0, 2.0],
                 [4.0, 2.0],
                 [4.0, 0.0],
-            ],
+            ], holes: Vec::new(),
         }
     }
 
@@ -1052,10 +1110,10 @@ mod tests {
     #[test]
     fn triangle_area_and_contains() {
         let ccw = Polygon {
-            vertices: vec![[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]],
+            vertices: vec![[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]], holes: Vec::new(),
         };
         let cw = Polygon {
-            vertices: vec![[0.0, 0.0], [0.0, 3.0], [4.0, 0.0]],
+            vertices: vec![[0.0, 0.0], [0.0, 3.0], [4.0, 0.0]], holes: Vec::new(),
         };
         for t in [&ccw, &cw] {
             assert!(t.validate().is_ok());
@@ -1087,38 +1145,38 @@ mod tests {
     #[test]
     fn invalid_polygons_are_rejected() {
         let bowtie = Polygon {
-            vertices: vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]],
+            vertices: vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]], holes: Vec::new(),
         };
         let e = bowtie.validate().unwrap_err();
         assert!(e.contains("polygon") && e.contains("intersect"), "{e}");
         // A vertex touching a non-adjacent edge is not simple either.
         let pinched = Polygon {
-            vertices: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [2.0, 0.0], [0.0, 4.0]],
+            vertices: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [2.0, 0.0], [0.0, 4.0]], holes: Vec::new(),
         };
         assert!(pinched.validate().unwrap_err().contains("intersect"));
         // An edge running back over the previous one.
         let spike = Polygon {
-            vertices: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [4.0, 2.0], [0.0, 4.0]],
+            vertices: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [4.0, 2.0], [0.0, 4.0]], holes: Vec::new(),
         };
         assert!(spike.validate().unwrap_err().contains("intersect"));
         let two = Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 0.0]],
+            vertices: vec![[0.0, 0.0], [1.0, 0.0]], holes: Vec::new(),
         };
         assert!(two.validate().unwrap_err().contains("polygon.vertices"));
         let nan = Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, f64::NAN], [0.0, 1.0]],
+            vertices: vec![[0.0, 0.0], [1.0, f64::NAN], [0.0, 1.0]], holes: Vec::new(),
         };
         assert!(nan.validate().unwrap_err().contains("polygon.vertices[1]"));
         let line = Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]],
+            vertices: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]], holes: Vec::new(),
         };
         assert!(line.validate().unwrap_err().starts_with("polygon"));
         let sliver = Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0 + 1e-14]],
+            vertices: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0 + 1e-14]], holes: Vec::new(),
         };
         assert!(sliver.validate().unwrap_err().contains("polygon area"));
         let repeated = Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            vertices: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]], holes: Vec::new(),
         };
         assert!(repeated
             .validate()
@@ -1227,7 +1285,7 @@ mod tests {
             .unwrap_err()
             .contains("lattice.r = 0.6"));
         let bad = Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
+            vertices: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]], holes: Vec::new(),
         };
         assert!(lattice(&bad, Lattice::Square, 0.1)
             .unwrap_err()
@@ -1275,7 +1333,7 @@ mod tests {
                 .vertices
                 .iter()
                 .map(|v| [10.0 * v[0], 10.0 * v[1]])
-                .collect(),
+                .collect(), holes: Vec::new(),
         };
         let mut s = spec(0.3, 7);
         s.rmin = 0.5;
@@ -1412,7 +1470,7 @@ mod tests {
                 .vertices
                 .iter()
                 .map(|v| [15.0 * v[0], 15.0 * v[1]])
-                .collect(),
+                .collect(), holes: Vec::new(),
         };
         let d = random(&l, &s).unwrap();
         assert!(brute_max_overlap(&l, &d) <= 1e-6);
@@ -1500,14 +1558,14 @@ mod tests {
             assert!(e.starts_with(expected), "{e}");
         }
         let bowtie = Polygon {
-            vertices: vec![[0.0, 0.0], [9.0, 9.0], [9.0, 0.0], [0.0, 9.0]],
+            vertices: vec![[0.0, 0.0], [9.0, 9.0], [9.0, 0.0], [0.0, 9.0]], holes: Vec::new(),
         };
         assert!(random(&bowtie, &spec(0.2, 1))
             .unwrap_err()
             .starts_with("packing.domain: polygon"));
         // A thin sliver wider than 2 rmax in its bounding box but nowhere 2 rmax thick.
         let sliver = Polygon {
-            vertices: vec![[0.0, 0.0], [40.0, 0.0], [0.0, 4.1]],
+            vertices: vec![[0.0, 0.0], [40.0, 0.0], [0.0, 4.1]], holes: Vec::new(),
         };
         assert!(random(&sliver, &spec(0.5, 1))
             .unwrap_err()
@@ -1625,5 +1683,37 @@ mod tests {
             }
         }
         assert_eq!(found, brute);
+    }
+
+    /// A 60 × 60 plate with a 20 × 20 hole in its middle (discs of `spec`: r = 1–2).
+    fn plate_with_hole() -> Polygon {
+        let hole = Polygon { vertices: vec![[20.0, 20.0], [20.0, 40.0], [40.0, 40.0], [40.0, 20.0]], holes: Vec::new() };
+        Polygon { holes: vec![hole], ..Polygon::rectangle(0.0, 0.0, 60.0, 60.0) }
+    }
+
+    #[test]
+    fn holes_are_cut_out_of_packings_and_areas() {
+        let plate = plate_with_hole();
+        plate.validate_with_holes().unwrap();
+        assert!((plate.area() - 3200.0).abs() < 1e-9);
+        assert!(!plate.contains([30.0, 30.0]) && plate.contains([10.0, 30.0]));
+        // The hole's edge is a boundary like the outline's: discs keep clear of it.
+        let clear = |discs: &[Disc]| discs.iter().all(|d| plate.contains([d.x, d.z]) && plate.distance_to_boundary([d.x, d.z]) >= d.r * (1.0 - 2e-3));
+        for discs in [lattice(&plate, Lattice::Hexagonal, 1.0).unwrap(), random(&plate, &spec(0.2, 3)).unwrap()] {
+            assert!(clear(&discs));
+            assert!(discs.iter().any(|d| plate.distance_to_boundary([d.x, d.z]) < 2.5 && (d.x - 30.0).abs() < 12.0 && (d.z - 30.0).abs() < 12.0));
+            assert!((tributary_areas(&plate, &discs).iter().sum::<f64>() - 3200.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn holes_outside_or_overlapping_are_refused() {
+        let mut plate = plate_with_hole();
+        plate.holes.push(Polygon { vertices: vec![[30.0, 30.0], [50.0, 30.0], [50.0, 50.0]], holes: Vec::new() });
+        assert!(plate.validate_with_holes().unwrap_err().contains("holes[1] touches or overlaps holes[0]"));
+        plate.holes[1] = Polygon { vertices: vec![[50.0, 50.0], [70.0, 50.0], [50.0, 55.0]], holes: Vec::new() };
+        assert!(plate.validate_with_holes().unwrap_err().contains("holes[1]: vertex [70.0, 50.0] lies outside the outline"));
+        plate.holes[1] = Polygon { vertices: vec![[25.0, 25.0], [35.0, 25.0], [30.0, 35.0]], holes: Vec::new() };
+        assert!(plate.validate_with_holes().unwrap_err().contains("holes[1] touches or overlaps holes[0]"));
     }
 }

@@ -35,6 +35,8 @@ fn io(path: &Path, e: std::io::Error) -> Error {
 pub fn write_frame(sim: &Simulation, path: &Path) -> Result<()> {
     let e = &sim.model.elements;
     let displacement: Vec<[f64; 2]> = (0..e.len()).map(|i| e.displacement(i)).collect();
+    let start = if sim.stage_start.len() == e.len() { &sim.stage_start } else { &e.reference };
+    let stage_displacement: Vec<[f64; 2]> = e.position.iter().zip(start).map(|(&x, &x0)| sub(x, x0)).collect();
     let material: Vec<i32> = e.material.iter().map(|&m| m as i32).collect();
     let region: Vec<i32> = e.region.iter().map(|&m| m as i32).collect();
     let prescribed: Vec<i32> = e.prescribed.iter().map(|&m| m as i32).collect();
@@ -54,6 +56,7 @@ pub fn write_frame(sim: &Simulation, path: &Path) -> Result<()> {
         point_data: vec![
             ("radius", Field::Scalar(&e.radius)),
             ("displacement", Field::Vector(&displacement)),
+            ("stage_displacement", Field::Vector(&stage_displacement)),
             ("velocity", Field::Vector(&e.velocity)),
             ("rotation", Field::Scalar(&e.rotation)),
             ("angular_velocity", Field::Scalar(&e.angular_velocity)),
@@ -70,21 +73,111 @@ pub fn write_frame(sim: &Simulation, path: &Path) -> Result<()> {
     write_vtp(path, &frame).map_err(|err| io(path, err))
 }
 
+/// The longest kernel half-width, in steps: output intervals beyond `8 × MAX_FILTER_INTERVAL`
+/// steps keep the cutoff of that interval (memory stays below a few MB per sensor).
+const MAX_FILTER_INTERVAL: u64 = 4096;
+
+/// Energy and sensor histories. Sensor accelerations pass an anti-aliasing filter before they
+/// are decimated to the output interval: the per-step mean accelerations Δv/Δt are convolved with
+/// a Blackman-windowed sinc centred on the row (linear phase, so no lag; cutoff 0.6 × the output
+/// Nyquist frequency, gain flat within 0.1 % below 0.29 f_N, under 1 % above 0.85 f_N and
+/// −75 dB beyond f_N). A per-step Δv/dt written every few hundred steps would fold the
+/// structure's high-frequency response into the record. Rows are therefore written `half`
+/// steps after their time; at the ends of the run the kernel is truncated and renormalised.
 struct Histories {
     energy: CsvHistory,
     sensors: Vec<CsvHistory>,
-    /// Velocities of each sensor's elements one step before a history row, for accelerations.
-    before: Vec<Vec<[f64; 2]>>,
+    paths: Vec<PathBuf>,
+    every: u64,
+    half: u64,
+    /// Weights of the samples at offsets −half + ½ … half − ½ steps from a row.
+    kernel: Vec<f64>,
+    /// Each sensor's velocity at the last step, and that step's time.
+    last: Option<(f64, Vec<[f64; 2]>)>,
+    /// Per-step mean accelerations (step index, one per sensor), the last `2 half` steps.
+    samples: std::collections::VecDeque<(u64, Vec<[f64; 2]>)>,
+    /// Rows waiting for the samples after them: (step, one row per sensor).
+    pending: std::collections::VecDeque<(u64, Vec<Vec<f64>>)>,
 }
 
 impl Histories {
-    fn sample_before(&mut self, p: &Prepared) {
-        for (k, s) in p.sensors.iter().enumerate() {
-            self.before[k] = s.elements.iter().map(|&i| p.sim.model.elements.velocity[i as usize]).collect();
-        }
+    fn new(energy: CsvHistory, sensors: Vec<(CsvHistory, PathBuf)>, every: u64) -> Self {
+        let (sensors, paths) = sensors.into_iter().unzip();
+        // An interval of one step needs no filter: the samples are the steps.
+        let half = if every > 1 { 8 * every.min(MAX_FILTER_INTERVAL) } else { 0 };
+        let kernel = (0..2 * half)
+            .map(|j| {
+                let x = j as f64 + 0.5 - half as f64;
+                let w = std::f64::consts::PI * x / half as f64;
+                let arg = std::f64::consts::PI * 0.6 * x / every.min(MAX_FILTER_INTERVAL) as f64;
+                (arg.sin() / arg) * (0.42 + 0.5 * w.cos() + 0.08 * (2.0 * w).cos())
+            })
+            .collect();
+        Histories { energy, sensors, paths, every, half, kernel, last: None, samples: Default::default(), pending: Default::default() }
     }
 
-    fn write(&mut self, p: &Prepared, stage: usize, origin: f64, out: &Path) -> Result<()> {
+    /// Called after every step (and once before the first): sample, write rows that are due.
+    fn after_step(&mut self, p: &Prepared, stage: usize, origin: f64, out: &Path) -> Result<()> {
+        let step = p.sim.step;
+        if !p.sensors.is_empty() {
+            let v = &p.sim.model.elements.velocity;
+            let mean = |s: &crate::case::Sensor| s.elements.iter().zip(&s.weights).fold([0.0; 2], |a, (&i, &w)| [a[0] + w * v[i as usize][0], a[1] + w * v[i as usize][1]]);
+            let now: Vec<[f64; 2]> = p.sensors.iter().map(mean).collect();
+            if let Some((t0, before)) = &self.last {
+                let span = p.sim.time - t0;
+                if span > 0.0 {
+                    self.samples.push_back((step, now.iter().zip(before).map(|(a, b)| [(a[0] - b[0]) / span, (a[1] - b[1]) / span]).collect()));
+                }
+            }
+            while self.samples.len() > (2 * self.half).max(1) as usize {
+                self.samples.pop_front();
+            }
+            self.last = Some((p.sim.time, now));
+        }
+        if step % self.every == 0 {
+            self.write_energy(p, stage, origin, out)?;
+            self.pending.push_back((step, self.sensor_rows(p)));
+        }
+        while self.pending.front().is_some_and(|(at, _)| step >= at + self.half && (step > *at || self.half == 0 && step > 0)) {
+            self.write_row()?;
+        }
+        Ok(())
+    }
+
+    /// Filter and write the oldest pending row from the samples there are.
+    fn write_row(&mut self) -> Result<()> {
+        let (at, rows) = self.pending.pop_front().expect("a pending row");
+        for (k, mut values) in rows.into_iter().enumerate() {
+            let (mut sum, mut weight) = ([0.0; 2], 0.0);
+            for (step, a) in &self.samples {
+                // Sample `step` is the mean over (step − 1, step]: centre at step − ½.
+                let w = if self.half == 0 {
+                    // Unfiltered: the row takes its own step's mean (the first row, the first step's).
+                    f64::from(u8::from(*step == at.max(1)))
+                } else {
+                    (*step + self.half).checked_sub(at + 1).and_then(|j| self.kernel.get(j as usize)).copied().unwrap_or(0.0)
+                };
+                sum = [sum[0] + w * a[k][0], sum[1] + w * a[k][1]];
+                weight += w;
+            }
+            if weight > 0.0 {
+                values[5] = sum[0] / weight;
+                values[6] = sum[1] / weight;
+            }
+            self.sensors[k].row(&values).map_err(|err| io(&self.paths[k], err))?;
+        }
+        Ok(())
+    }
+
+    /// End of the run: write the rows still waiting, with truncated kernels.
+    fn close(&mut self) -> Result<()> {
+        while !self.pending.is_empty() {
+            self.write_row()?;
+        }
+        Ok(())
+    }
+
+    fn write_energy(&mut self, p: &Prepared, stage: usize, origin: f64, out: &Path) -> Result<()> {
         let sim = &p.sim;
         let en = sim.energy();
         self.energy
@@ -93,24 +186,30 @@ impl Histories {
                 en.boundary_work, en.balance() - origin, sim.broken[0] as f64, sim.broken[1] as f64, sim.unbalanced_ratio(),
                 en.fracture_dissipated, en.plastic_dissipated,
             ])
-            .map_err(|e| io(&out.join("energy.csv"), e))?;
+            .map_err(|e| io(&out.join("energy.csv"), e))
+    }
+
+    /// Each sensor's row at the current state, accelerations left for [`Self::finish`].
+    fn sensor_rows(&self, p: &Prepared) -> Vec<Vec<f64>> {
+        let sim = &p.sim;
         let e = &sim.model.elements;
         let fields = if p.sensors.is_empty() { Vec::new() } else { sim.element_fields() };
-        for (k, s) in p.sensors.iter().enumerate() {
-            let mut row = vec![0.0; SENSOR_COLUMNS.len() + fields.len()];
-            row[0] = sim.time;
-            for (m, (&i, &w)) in s.elements.iter().zip(&s.weights).enumerate() {
-                let i = i as usize;
-                let (u, v) = (e.displacement(i), e.velocity[i]);
-                let a = sub(v, self.before[k].get(m).copied().unwrap_or(v));
-                let motion = [u[0], u[1], v[0], v[1], a[0] / sim.dt, a[1] / sim.dt, e.rotation[i]];
-                for (slot, value) in row[1..].iter_mut().zip(motion.into_iter().chain(fields.iter().map(|(_, f)| f[i]))) {
-                    *slot += w * value;
+        p.sensors
+            .iter()
+            .map(|s| {
+                let mut row = vec![0.0; SENSOR_COLUMNS.len() + fields.len()];
+                row[0] = sim.time;
+                for (&i, &w) in s.elements.iter().zip(&s.weights) {
+                    let i = i as usize;
+                    let (u, v) = (e.displacement(i), e.velocity[i]);
+                    let motion = [u[0], u[1], v[0], v[1], 0.0, 0.0, e.rotation[i]];
+                    for (slot, value) in row[1..].iter_mut().zip(motion.into_iter().chain(fields.iter().map(|(_, f)| f[i]))) {
+                        *slot += w * value;
+                    }
                 }
-            }
-            self.sensors[k].row(&row).map_err(|err| io(&out.join(format!("sensor_{}.csv", s.name)), err))?;
-        }
-        Ok(())
+                row
+            })
+            .collect()
     }
 }
 
@@ -155,12 +254,41 @@ fn write_links(sim: &Simulation, path: &Path) -> Result<()> {
     write_atomic(path, text.as_bytes()).map_err(|err| io(path, err))
 }
 
+/// Remove the files an earlier run wrote into `out` (exdem's own names only: VTK frames, the
+/// series, histories, final states, summary), so a re-run never leaves stale frames or sensor
+/// histories beside its own. Anything else in the folder is left alone.
+fn clear_previous_run(out: &Path) -> Result<()> {
+    let ours = |name: &str, in_vtk: bool| {
+        if in_vtk {
+            name.starts_with("frame_") && name.ends_with(".vtp")
+        } else {
+            matches!(name, "elements.pvd" | "energy.csv" | "summary.json" | "elements_final.csv" | "links_final.csv")
+                || (name.starts_with("sensor_") && name.ends_with(".csv"))
+        }
+    };
+    for (dir, in_vtk) in [(out.to_path_buf(), false), (out.join("vtk"), true)] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            if entry.file_type().is_ok_and(|t| t.is_file()) && name.to_str().is_some_and(|n| ours(n, in_vtk)) {
+                std::fs::remove_file(entry.path()).map_err(|e| io(&entry.path(), e))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A progress line for logs: when stderr is not a terminal the bar is hidden, so a plain line
+/// every `PROGRESS_EVERY` seconds says where the run is.
+const PROGRESS_EVERY: f64 = 10.0;
+
 /// Run every stage of a prepared case, writing results into `opts.out_dir`.
 /// `interrupted` is polled now and then; when it returns true the run stops cleanly.
 pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
     let out = &opts.out_dir;
     let vtk_dir = out.join("vtk");
     std::fs::create_dir_all(&vtk_dir).map_err(|e| io(&vtk_dir, e))?;
+    clear_previous_run(out)?;
     let hash = format!("{:x}", Sha256::digest(opts.case_text.as_bytes()));
     let mut pvd = PvdSeries::new(&out.join("elements.pvd"));
     let energy = CsvHistory::create(&out.join("energy.csv"), &ENERGY_COLUMNS).map_err(|e| io(&out.join("energy.csv"), e))?;
@@ -170,9 +298,9 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     let columns: Vec<&str> = SENSOR_COLUMNS.iter().copied().chain(field_names.iter().map(|n| n.as_str())).collect();
     for s in &p.sensors {
         let path = out.join(format!("sensor_{}.csv", s.name));
-        sensors.push(CsvHistory::create(&path, &columns).map_err(|e| io(&path, e))?);
+        sensors.push((CsvHistory::create(&path, &columns).map_err(|e| io(&path, e))?, path));
     }
-    let mut hist = Histories { energy, sensors, before: vec![Vec::new(); p.sensors.len()] };
+    let mut hist = Histories::new(energy, sensors, p.history_every);
     let total: u64 = p.stages.iter().map(|s| s.steps).sum();
     // The bar appears only once a run has taken a couple of seconds: short runs stay quiet.
     let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
@@ -189,7 +317,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     let mut status = "completed".to_string();
     let mut failure: Option<Error> = None;
 
-    let summary = |p: &Prepared, stages: &Vec<serde_json::Value>, status: &str, message: Option<String>, frames: usize| {
+    let summary = |p: &Prepared, stages: &Vec<serde_json::Value>, status: &str, message: Option<String>, frames: usize, warnings: &[String]| {
         let c = &p.critical;
         json!({
             "exdem_version": env!("CARGO_PKG_VERSION"),
@@ -214,6 +342,14 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             "sensors": p.sensors.iter().map(|s| json!({"name": s.name, "x": s.reference[0], "z": s.reference[1], "drift_below": s.drift_below})).collect::<Vec<_>>(),
             "regions": p.regions.iter().map(|(n, s)| json!({"name": n, "elements": s.count, "porosity": s.porosity, "mean_coordination": s.mean_coordination, "max_overlap": s.max_overlap})).collect::<Vec<_>>(),
             "stages": stages,
+            "warnings": warnings,
+            "motions": p.motions,
+            // The names behind the integer codes of the VTK fields and CSV columns.
+            "codes": {
+                "material": p.sim.model.materials.iter().map(|m| &m.name).collect::<Vec<_>>(),
+                "region": p.region_names,
+                "stage": p.stages.iter().map(|s| &s.name).collect::<Vec<_>>(),
+            },
             "energy": energy_json(&p.sim.energy()),
         })
     };
@@ -234,42 +370,53 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
         Ok(())
     };
     frame_out(&p.sim, &mut frame)?;
-    hist.write(p, 0, origin, out)?;
+    hist.after_step(p, 0, origin, out)?;
 
+    // A summary from the start: a run killed in its first stage still says what it was.
+    write_summary(&summary(p, &stage_reports, "running", None, frame, &[]))?;
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut last_line = 0.0;
+    let mut warnings: Vec<String> = Vec::new();
     'stages: for (k, stage) in p.stages.clone().iter().enumerate() {
         let (stage_started, stage_first_step) = (Instant::now(), p.sim.step);
-        p.sim.damping = stage.damping;
-        p.sim.gravity = if stage.gravity { p.gravity } else { [0.0, 0.0] };
-        let walls = stage.walls.clone();
-        p.sim.set_active_walls(&|name| walls.as_ref().map_or(true, |w| w.iter().any(|n| n == name)));
+        p.enter_stage(stage);
         bar.set_prefix(stage.name.clone());
+        let mut equilibrium = stage.until_unbalanced.map(|_| false);
         for s in 1..=stage.steps {
-            let history_next = p.sim.step % p.history_every == p.history_every - 1;
-            if history_next {
-                hist.sample_before(p);
-            }
             if let Err(e) = p.sim.step() {
                 status = "failed".into();
                 failure = Some(e);
                 break 'stages;
             }
-            if p.sim.step % p.history_every == 0 {
-                hist.write(p, k, origin, out)?;
-            }
+            hist.after_step(p, k, origin, out)?;
             if p.sim.step % p.frame_every == 0 {
                 frame_out(&p.sim, &mut frame)?;
             }
             if let Some(target) = stage.until_unbalanced {
                 if s % 64 == 0 && p.sim.unbalanced_ratio() < target {
+                    equilibrium = Some(true);
                     bar.inc(s % 256);
                     break;
                 }
             }
             if s % 256 == 0 {
                 bar.inc(256);
-                if opts.progress && !bar_shown && started.elapsed().as_secs_f64() > 2.0 {
+                let elapsed = started.elapsed().as_secs_f64();
+                if opts.progress && terminal && !bar_shown && elapsed > 2.0 {
                     bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
                     bar_shown = true;
+                }
+                if opts.progress && !terminal && elapsed - last_line >= PROGRESS_EVERY {
+                    last_line = elapsed;
+                    let done = bar.position() as f64 / total.max(1) as f64;
+                    eprintln!(
+                        "exdem: stage {}, step {}/{total} ({:.1} %), t = {:.4} s, {elapsed:.0} s elapsed, about {:.0} s left",
+                        stage.name,
+                        bar.position(),
+                        100.0 * done,
+                        p.sim.time,
+                        elapsed * (1.0 - done) / done.max(1e-9)
+                    );
                 }
                 if interrupted() {
                     status = "interrupted".into();
@@ -278,21 +425,31 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
                 }
             }
         }
+        if let (Some(false), Some(target)) = (equilibrium, stage.until_unbalanced) {
+            warnings.push(format!(
+                "stage {}: until_unbalanced = {target:e} not reached in {} steps (unbalanced ratio {:.3e}); the next stage starts from a state out of equilibrium",
+                stage.name,
+                stage.steps,
+                p.sim.unbalanced_ratio()
+            ));
+        }
         stage_reports.push(json!({
             "name": stage.name, "steps": p.sim.step - stage_first_step, "end_time": p.sim.time,
-            "unbalanced_ratio": p.sim.unbalanced_ratio(),
+            "unbalanced_ratio": p.sim.unbalanced_ratio(), "until_unbalanced": stage.until_unbalanced,
+            "equilibrium": equilibrium.map(|r| if r { "reached" } else { "not reached" }),
             "wall_time_s": stage_started.elapsed().as_secs_f64(), "energy": energy_json(&p.sim.energy()),
         }));
-        write_summary(&summary(p, &stage_reports, "running", None, frame))?;
+        write_summary(&summary(p, &stage_reports, "running", None, frame, &warnings))?;
     }
     bar.finish_and_clear();
+    hist.close()?;
     if p.sim.step % p.frame_every != 0 || failure.is_some() {
         frame_out(&p.sim, &mut frame)?;
     }
     write_final_state(&p.sim, &out.join("elements_final.csv"))?;
     write_links(&p.sim, &out.join("links_final.csv"))?;
     let message = failure.as_ref().map(|e| e.to_string());
-    let value = summary(p, &stage_reports, &status, message, frame);
+    let value = summary(p, &stage_reports, &status, message, frame, &warnings);
     write_summary(&value)?;
     match failure {
         Some(e) => Err(e),

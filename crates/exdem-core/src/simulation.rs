@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use crate::boundary::{prescribed_velocity, AbsorbingBoundary, BoundaryCondition, Load};
 use crate::error::{Error, Result};
 use crate::free_field::FreeFieldBoundary;
-use crate::geom::{add, scale, Vec2};
+use crate::geom::{add, dot, scale, sub, Vec2};
 use crate::laws::{Dofs, Interaction, LineSet, LinkFailure};
 use crate::model::{dof, FailureMode, Model};
 
@@ -31,8 +31,32 @@ impl Damping {
 
     /// The critical step of the damped scheme: (2/ω)(√(1+ξ²) − ξ) with ξ = βω/2.
     pub fn critical_step(&self, omega_max: f64) -> f64 {
-        let xi = 0.5 * self.stiffness_proportional * omega_max;
-        2.0 / omega_max * ((1.0 + xi * xi).sqrt() - xi)
+        damped_critical_step(omega_max, self.stiffness_proportional * omega_max * omega_max)
+    }
+}
+
+/// The critical step of central differences for a mode of frequency ω with damping rate c
+/// (force −c m v): 4 / (√(4ω² + c²) + c), i.e. (2/ω)(√(1+ξ²) − ξ) with ξ = c/(2ω).
+pub fn damped_critical_step(omega: f64, c: f64) -> f64 {
+    4.0 / ((4.0 * omega * omega + c * c).sqrt() + c)
+}
+
+/// Damping that differs between elements (per region or material), replacing the uniform α and
+/// β of [`Damping`]: C = diag(α) M + B^½ K B^½ with B = diag(β). The symmetric form keeps C
+/// positive semi-definite where two regions with different β meet (diag(β) K would not be), and
+/// is βK inside a region of uniform β.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DampingField {
+    pub alpha: Vec<f64>,
+    pub sqrt_beta: Vec<f64>,
+    /// The mass-proportional part acts on the velocity relative to the mean velocity of these
+    /// elements (e.g. a rigid base), so rigid motion with the base is not damped; empty: absolute.
+    pub relative_to: Vec<u32>,
+}
+
+impl DampingField {
+    pub fn any_stiffness(&self) -> bool {
+        self.sqrt_beta.iter().any(|&b| b > 0.0)
     }
 }
 
@@ -115,8 +139,18 @@ pub struct Simulation {
     pub loads: Vec<Load>,
     /// Pairs of elements whose dofs move together (tied side columns of a 1-D site response).
     pub ties: Vec<[u32; 2]>,
+    /// Set with [`Self::set_gravity`] or [`Self::ramp_gravity`] so the energy books stay balanced.
     pub gravity: Vec2,
+    /// A gravity ramp in progress: start time, duration, full gravity.
+    gravity_ramp: Option<(f64, f64, Vec2)>,
+    /// `false` holds off link breaking: failed links are not reported to the model.
+    pub breakage: bool,
+    /// Element positions when the current stage began (empty before the first), for the
+    /// displacement within a stage, e.g. relative to the end of a gravity set-up.
+    pub stage_start: Vec<Vec2>,
     pub damping: Damping,
+    /// Per-element damping; when set it replaces `damping`'s α and β (κ stays).
+    pub damping_field: Option<DampingField>,
     pub dt: f64,
     pub time: f64,
     pub step: u64,
@@ -163,7 +197,11 @@ impl Simulation {
             loads: Vec::new(),
             ties: Vec::new(),
             gravity,
+            gravity_ramp: None,
+            breakage: true,
+            stage_start: Vec::new(),
             damping: Damping::default(),
+            damping_field: None,
             dt,
             time: 0.0,
             step: 0,
@@ -265,12 +303,13 @@ impl Simulation {
         Ok(())
     }
 
-    /// Σ|F + B + m g| over free dofs divided by Σ|m g| (or by Σ|F| without gravity), B the force
-    /// of absorbing edges and free-field sides (the free-field stress holds the sides up): the
-    /// unbalanced-force ratio that measures how close a quasi-static stage is to equilibrium.
+    /// Σ|F + B + m g| over free dofs divided by Σ max(|m g|, |F|, |B|), B the force of absorbing
+    /// edges, free-field sides and applied loads: the unbalanced-force ratio that measures how
+    /// close a quasi-static stage is to equilibrium. The scale is the largest force acting on each
+    /// dof, so the ratio means the same with or without gravity (under loads alone, say).
     pub fn unbalanced_ratio(&self) -> f64 {
         let e = &self.model.elements;
-        let (mut unbalanced, mut weight, mut internal) = (0.0, 0.0, 0.0);
+        let (mut unbalanced, mut largest) = (0.0, 0.0);
         for i in 0..e.len() {
             for d in 0..2 {
                 if self.bc_of[i][d] != NO_BC {
@@ -279,13 +318,11 @@ impl Simulation {
                 let (f, w) = (self.forces.translation[i][d], e.mass[i] * self.gravity[d]);
                 let boundary = self.absorb_drive[i][d] - self.absorb_c[i][d] * e.velocity[i][d];
                 unbalanced += (f + boundary + w).abs();
-                weight += w.abs();
-                internal += f.abs();
+                largest += w.abs().max(f.abs()).max(boundary.abs());
             }
         }
-        let scale = if weight > 0.0 { weight } else { internal };
-        if scale > 0.0 {
-            unbalanced / scale
+        if largest > 0.0 {
+            unbalanced / largest
         } else {
             0.0
         }
@@ -302,6 +339,24 @@ impl Simulation {
         self.evaluated = false;
     }
 
+    /// Change gravity now. The potential −Σ m g·u jumps with g while nothing moves: that jump is
+    /// work done on the model from outside, booked as boundary work.
+    pub fn set_gravity(&mut self, g: Vec2) {
+        let e = &self.model.elements;
+        let change = sub(g, self.gravity);
+        if change != [0.0, 0.0] {
+            self.boundary_work -= (0..e.len()).map(|i| e.mass[i] * dot(change, e.displacement(i))).sum::<f64>();
+        }
+        self.gravity = g;
+        self.gravity_ramp = None;
+    }
+
+    /// Grow gravity linearly from zero to `full` over `duration` seconds from now.
+    pub fn ramp_gravity(&mut self, full: Vec2, duration: f64) {
+        self.set_gravity([0.0, 0.0]);
+        self.gravity_ramp = Some((self.time, duration, full));
+    }
+
     fn evaluate(&mut self, dt: f64) {
         self.forces.fill_zero();
         for law in &mut self.laws {
@@ -313,19 +368,24 @@ impl Simulation {
         }
         Self::share_tied(&self.ties, &self.model.elements, &mut self.forces);
         self.viscous.fill_zero();
-        let beta = self.damping.stiffness_proportional;
-        if beta > 0.0 {
+        // −B^½ K B^½ v, with B^½ = √β uniform or per element.
+        let uniform = self.damping.stiffness_proportional.sqrt();
+        let field = self.damping_field.as_ref().filter(|f| f.any_stiffness());
+        if field.is_some() || uniform > 0.0 {
             let e = &self.model.elements;
-            self.velocity_dofs.translation.copy_from_slice(&e.velocity);
-            self.velocity_dofs.rotation.copy_from_slice(&e.angular_velocity);
+            let root = |i: usize| field.map_or(uniform, |f| f.sqrt_beta[i]);
+            for i in 0..e.len() {
+                let b = root(i);
+                self.velocity_dofs.translation[i] = scale(e.velocity[i], b);
+                self.velocity_dofs.rotation[i] = b * e.angular_velocity[i];
+            }
             for law in &self.laws {
                 law.add_damping_product(&self.model, &self.velocity_dofs, &mut self.viscous);
             }
-            for f in self.viscous.translation.iter_mut() {
-                *f = [-beta * f[0], -beta * f[1]];
-            }
-            for m in self.viscous.rotation.iter_mut() {
-                *m *= -beta;
+            for i in 0..e.len() {
+                let b = root(i);
+                self.viscous.translation[i] = scale(self.viscous.translation[i], -b);
+                self.viscous.rotation[i] *= -b;
             }
             Self::share_tied(&self.ties, &self.model.elements, &mut self.viscous);
         }
@@ -352,6 +412,9 @@ impl Simulation {
     /// it. The forces just computed stand for this step; broken links carry none from the next.
     fn apply_failures(&mut self) {
         self.failures.clear();
+        if !self.breakage {
+            return;
+        }
         for law in &mut self.laws {
             law.failed_links(&self.model, &mut self.failures);
         }
@@ -416,8 +479,18 @@ impl Simulation {
                 }
             }
         }
-        let Damping { mass_proportional: alpha, local: kappa, .. } = self.damping;
+        let Damping { mass_proportional: uniform_alpha, local: kappa, .. } = self.damping;
+        let field = self.damping_field.as_ref();
         let g = self.gravity;
+        // The velocity the mass-proportional part is relative to (zero: absolute).
+        let reference: [f64; 3] = field.filter(|f| !f.relative_to.is_empty()).map_or([0.0; 3], |f| {
+            let e = &self.model.elements;
+            let n = f.relative_to.len() as f64;
+            f.relative_to.iter().fold([0.0; 3], |a, &i| {
+                let i = i as usize;
+                [a[0] + e.velocity[i][0] / n, a[1] + e.velocity[i][1] / n, a[2] + e.angular_velocity[i] / n]
+            })
+        });
         let e = &mut self.model.elements;
         let (mass, inertia) = (&e.mass, &e.inertia);
         let (forces, viscous, bc_of, bc_values) = (&self.forces, &self.viscous, &self.bc_of, &self.bc_values);
@@ -454,9 +527,12 @@ impl Simulation {
                         let (dashpot, drive) = if d < 2 { (absorb_c[i][d], absorb_drive[i][d]) } else { (0.0, 0.0) };
                         // Of the whole out-of-balance force: a free-field side is held by its drive.
                         let local = -kappa * (force + drive).abs() * old.signum();
-                        let new = damped_velocity(old, h, m, alpha, dashpot, force + local + visc + drive);
+                        let alpha = field.map_or(uniform_alpha, |f| f.alpha[i]);
+                        // −α m (v − v_ref): the implicit −α m v part and an explicit α m v_ref.
+                        let pull = alpha * m * reference[d];
+                        let new = damped_velocity(old, h, m, alpha, dashpot, force + local + visc + drive + pull);
                         let mean = 0.5 * (old + new);
-                        sums[0] += (alpha * m * mean - local - visc) * mean * h;
+                        sums[0] += (alpha * m * mean - pull - local - visc) * mean * h;
                         sums[1] += dashpot * mean * mean * h;
                         sums[2] += drive * mean * h;
                         sums[3] += internal * mean * h;
@@ -475,12 +551,22 @@ impl Simulation {
     /// One time step; stops with an error naming step, time and element if the motion blew up.
     pub fn step(&mut self) -> Result<()> {
         let dt = self.dt;
+        if let Some((start, duration, full)) = self.gravity_ramp {
+            let f = ((self.time - start) / duration).min(1.0);
+            self.set_gravity(scale(full, f));
+            self.gravity_ramp = (f < 1.0).then_some((start, duration, full));
+        }
         if !self.evaluated {
             self.evaluate(0.0);
         }
         // The free-field columns do not feel the model: advance them over the whole step first.
         for f in &mut self.free_field {
-            f.column.advance(dt, self.time, &self.damping, self.gravity);
+            // The column is damped as the side it stands for.
+            let damping = match (&self.damping_field, f.elements.first()) {
+                (Some(field), Some(&i)) => Damping { mass_proportional: field.alpha[i as usize], stiffness_proportional: field.sqrt_beta[i as usize].powi(2), ..self.damping },
+                _ => self.damping,
+            };
+            f.column.advance(dt, self.time, &damping, self.gravity);
         }
         self.kick(0.5 * dt, self.time + 0.5 * dt, 0);
         {
@@ -581,6 +667,78 @@ impl Simulation {
         y
     }
 
+    /// The largest eigenvalue of S K S by power iteration, S = diag(s) per dof (zero for held
+    /// dofs), K the stiffness (or, with `damping`, the part stiffness damping acts on):
+    /// (λ, iterations, converged).
+    fn power_iteration(&self, s: &[[f64; 3]], damping: bool) -> (f64, usize, bool) {
+        let n = s.len();
+        // A fixed pseudo-random start so that the estimate is reproducible.
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut x = Dofs::zeros(n);
+        for i in 0..n {
+            x.translation[i] = [rnd() * s[i][0].signum(), rnd() * s[i][1].signum()];
+            x.rotation[i] = rnd() * s[i][2].signum();
+        }
+        let (mut v, mut y) = (Dofs::zeros(n), Dofs::zeros(n));
+        let mut lambda = 0.0;
+        for it in 1..=3000 {
+            let norm = x.dot(&x).sqrt();
+            if norm == 0.0 {
+                return (lambda, it, true);
+            }
+            for i in 0..n {
+                v.translation[i] = [x.translation[i][0] / norm * s[i][0], x.translation[i][1] / norm * s[i][1]];
+                v.rotation[i] = x.rotation[i] / norm * s[i][2];
+            }
+            y.fill_zero();
+            for law in &self.laws {
+                if damping {
+                    law.add_damping_product(&self.model, &v, &mut y);
+                } else {
+                    law.add_stiffness_product(&self.model, &v, &mut y);
+                }
+            }
+            for i in 0..n {
+                y.translation[i] = [y.translation[i][0] * s[i][0], y.translation[i][1] * s[i][1]];
+                y.rotation[i] *= s[i][2];
+            }
+            // Rayleigh quotient of A = S K S at x̂ = x/|x|; y = A x̂ becomes the next iterate.
+            let next = x.dot(&y) / norm;
+            std::mem::swap(&mut x, &mut y);
+            let converged = it > 50 && (next - lambda).abs() <= 1e-9 * next.abs();
+            lambda = next;
+            if converged {
+                return (lambda, it, true);
+            }
+        }
+        (lambda, 3000, lambda == 0.0)
+    }
+
+    /// The largest damping rate c_max (1/s) of the stiffness part of `field`: the largest
+    /// eigenvalue of M^-½ B^½ K B^½ M^-½. The central-difference step with damping is stable for
+    /// dt ≤ 4 / (√(4ω² + c²) + c) mode by mode, which with ω_max and c_max together bounds it.
+    pub fn damping_rate(&mut self, field: &DampingField) -> f64 {
+        if !self.evaluated {
+            self.evaluate(0.0);
+        }
+        let e = &self.model.elements;
+        let free = |i: usize, bit: u8| e.prescribed[i] & bit == 0;
+        let s: Vec<[f64; 3]> = (0..e.len())
+            .map(|i| {
+                let b = field.sqrt_beta[i];
+                let t = b / e.mass[i].sqrt();
+                [if free(i, dof::X) { t } else { 0.0 }, if free(i, dof::Z) { t } else { 0.0 }, if free(i, dof::ROT) { b / e.inertia[i].sqrt() } else { 0.0 }]
+            })
+            .collect();
+        self.power_iteration(&s, true).0.max(0.0)
+    }
+
     /// Largest natural frequency of the assembled model by power iteration on M^-½ K M^-½
     /// (prescribed dofs held), and the critical step 2/ω_max.
     pub fn critical_step(&mut self) -> CriticalStep {
@@ -600,53 +758,7 @@ impl Simulation {
                 ]
             })
             .collect();
-        // A fixed pseudo-random start so that the estimate is reproducible.
-        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let mut x = Dofs::zeros(n);
-        for i in 0..n {
-            x.translation[i] = [rnd() * inv_sqrt_m[i][0].signum(), rnd() * inv_sqrt_m[i][1].signum()];
-            x.rotation[i] = rnd() * inv_sqrt_m[i][2].signum();
-        }
-        let (mut v, mut y) = (Dofs::zeros(n), Dofs::zeros(n));
-        let mut lambda = 0.0;
-        let mut iterations = 0;
-        let mut met = false;
-        for it in 1..=3000 {
-            let norm = x.dot(&x).sqrt();
-            if norm == 0.0 {
-                break;
-            }
-            for i in 0..n {
-                let s = inv_sqrt_m[i];
-                v.translation[i] = [x.translation[i][0] / norm * s[0], x.translation[i][1] / norm * s[1]];
-                v.rotation[i] = x.rotation[i] / norm * s[2];
-            }
-            y.fill_zero();
-            for law in &self.laws {
-                law.add_stiffness_product(&self.model, &v, &mut y);
-            }
-            for i in 0..n {
-                let s = inv_sqrt_m[i];
-                y.translation[i] = [y.translation[i][0] * s[0], y.translation[i][1] * s[1]];
-                y.rotation[i] *= s[2];
-            }
-            // Rayleigh quotient of A = M^-½ K M^-½ at x̂ = x/|x|; y = A x̂ becomes the next iterate.
-            let next = x.dot(&y) / norm;
-            std::mem::swap(&mut x, &mut y);
-            iterations = it;
-            let converged = it > 50 && (next - lambda).abs() <= 1e-9 * next.abs();
-            lambda = next;
-            if converged {
-                met = true;
-                break;
-            }
-        }
+        let (lambda, iterations, met) = self.power_iteration(&inv_sqrt_m, false);
         let omega_power = lambda.max(0.0).sqrt();
         let omega_pair = self.laws.iter().map(|l| l.pair_frequency_squared(&self.model)).fold(0.0, f64::max).sqrt();
         let omega = omega_power.max(omega_pair);

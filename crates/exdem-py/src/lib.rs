@@ -77,12 +77,18 @@ fn check_case<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<
     d.set_item("stages", stages)?;
     let regions: Vec<(String, usize, f64, f64)> = p.regions.iter().map(|(n, s)| (n.clone(), s.count, s.porosity, s.mean_coordination)).collect();
     d.set_item("regions", regions)?;
-    // Time a few steps to estimate the run time.
-    let probe = 20u64;
-    let started = std::time::Instant::now();
-    py.detach(|| p.sim.run(probe)).map_err(to_py)?;
-    let per_step = started.elapsed().as_secs_f64() / probe as f64;
+    // Time steps to estimate the run time: a few untimed first (allocation, the first neighbour
+    // search), then batches until half a second has passed, so a loaded machine averages out.
     let total: u64 = p.stages.iter().map(|s| s.steps).sum();
+    py.detach(|| p.sim.run(5)).map_err(to_py)?;
+    let (mut probe, mut batch) = (0u64, 8u64);
+    let started = std::time::Instant::now();
+    while started.elapsed().as_secs_f64() < 0.5 && probe < total.max(20) {
+        py.detach(|| p.sim.run(batch)).map_err(to_py)?;
+        probe += batch;
+        batch = (2 * batch).min(4096);
+    }
+    let per_step = started.elapsed().as_secs_f64() / probe as f64;
     d.set_item("steps", total)?;
     d.set_item("seconds_per_step", per_step)?;
     d.set_item("estimated_run_time_s", per_step * total as f64)?;
@@ -176,17 +182,13 @@ impl Simulation {
         py.detach(|| sim.run(steps)).map_err(to_py)
     }
 
-    /// Apply a stage's damping, gravity and walls (by name) without running it; returns its step count.
+    /// Apply a stage's damping, gravity (or its ramp), breakage and walls (by name) without running it; returns its step count.
     fn use_stage(&mut self, name: &str) -> PyResult<u64> {
         let stage = self.p.stages.iter().find(|s| s.name == name).cloned().ok_or_else(|| {
             let names: Vec<&str> = self.p.stages.iter().map(|s| s.name.as_str()).collect();
             InputError::new_err(format!("stage = {name}: no such stage; defined: {}", names.join(", ")))
         })?;
-        let sim = &mut self.p.sim;
-        sim.damping = stage.damping;
-        sim.gravity = if stage.gravity { self.p.gravity } else { [0.0, 0.0] };
-        let walls = stage.walls.clone();
-        sim.set_active_walls(&|n| walls.as_ref().map_or(true, |w| w.iter().any(|x| x == n)));
+        self.p.enter_stage(&stage);
         Ok(stage.steps)
     }
 
@@ -196,6 +198,7 @@ impl Simulation {
             return Err(InputError::new_err(format!("damping = ({mass_proportional}, {local}): need α ≥ 0 and 0 ≤ κ < 1")));
         }
         self.p.sim.damping = Damping { mass_proportional, local, ..Default::default() };
+        self.p.sim.damping_field = None;
         Ok(())
     }
 

@@ -4,6 +4,7 @@
 
 pub mod elastic_wave;
 pub mod embedded_bars;
+pub mod interface;
 pub mod element_springs;
 pub mod pore_springs;
 pub mod reinforcement;

@@ -126,6 +126,7 @@ struct LinkResult {
 }
 
 pub struct PoreSprings {
+    name: &'static str,
     params: PoreSpringParams,
     constants: Vec<LinkConstants>,
     /// The model's link pairs and states, kept for output.
@@ -156,8 +157,38 @@ fn series(a: f64, b: f64) -> f64 {
     }
 }
 
+/// The stiffness and strength of one link's springs (N/m per model depth; Pa; tan φ).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkSpring {
+    pub kn: f64,
+    pub kt: f64,
+    pub tensile_strength: f64,
+    pub cohesion: f64,
+    pub friction: f64,
+}
+
 impl PoreSprings {
     pub fn new(model: &Model, params: PoreSpringParams) -> PoreSprings {
+        let (e, l) = (&model.elements, model.depth);
+        let inside = |i: u32| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i as usize]));
+        let carried = model.links.pairs.iter().map(|p| p.iter().all(|&i| inside(i))).collect();
+        let (c1, c2) = (params.c1.clone(), params.c2.clone());
+        Self::with_springs(model, params, "pore_springs", carried, |_, i, j| {
+            let (ma, mb) = (e.material[i] as usize, e.material[j] as usize);
+            let (a, b) = (&model.materials[ma], &model.materials[mb]);
+            LinkSpring {
+                kn: series(c1[ma] * a.youngs_modulus, c1[mb] * b.youngs_modulus) * l,
+                kt: series(c2[ma] * a.shear_modulus(), c2[mb] * b.shear_modulus()) * l,
+                tensile_strength: a.tensile_strength.min(b.tensile_strength),
+                cohesion: a.cohesion.min(b.cohesion),
+                friction: a.friction_angle.min(b.friction_angle).to_radians().tan(),
+            }
+        })
+    }
+
+    /// The link springs of `spring(link, i, j)` on the links marked `carried`, under the name `name`:
+    /// the pore springs, or another law on the same link mechanics (`laws::interface`).
+    pub(crate) fn with_springs(model: &Model, params: PoreSpringParams, name: &'static str, carried: Vec<bool>, spring: impl Fn(usize, usize, usize) -> LinkSpring) -> PoreSprings {
         let e = &model.elements;
         let l = model.depth;
         let constants: Vec<LinkConstants> = model
@@ -167,14 +198,11 @@ impl PoreSprings {
             .enumerate()
             .map(|(k, &[i, j])| {
                 let (i, j) = (i as usize, j as usize);
-                let (ma, mb) = (e.material[i] as usize, e.material[j] as usize);
-                let (a, b) = (&model.materials[ma], &model.materials[mb]);
-                let kn = series(params.c1[ma] * a.youngs_modulus, params.c1[mb] * b.youngs_modulus) * l;
-                let kt = series(params.c2[ma] * a.shear_modulus(), params.c2[mb] * b.shear_modulus()) * l;
+                let LinkSpring { kn, kt, tensile_strength, cohesion, friction } = spring(k, i, j);
                 let length = model.links.length[k];
                 let face = model.links.section[k] * l;
                 let (ri, rj) = (e.radius[i], e.radius[j]);
-                let tension_cap = a.tensile_strength.min(b.tensile_strength) * face;
+                let tension_cap = tensile_strength * face;
                 let opening_peak = tension_cap / kn;
                 let opening_final = match params.breakage {
                     // Area under the linear softening law = G_f × face.
@@ -188,17 +216,16 @@ impl PoreSprings {
                     length,
                     direction: scale(sub(e.reference[j], e.reference[i]), 1.0 / length),
                     tension_cap,
-                    cohesion_cap: a.cohesion.min(b.cohesion) * face,
-                    friction: a.friction_angle.min(b.friction_angle).to_radians().tan(),
+                    cohesion_cap: cohesion * face,
+                    friction,
                     opening_peak,
                     opening_final,
                 }
             })
             .collect();
         let n = constants.len();
-        let inside = |i: u32| params.regions.as_ref().is_none_or(|r| r.contains(&e.region[i as usize]));
-        let carried = model.links.pairs.iter().map(|p| p.iter().all(|&i| inside(i))).collect();
         PoreSprings {
+            name,
             params,
             constants,
             pairs: model.links.pairs.clone(),
@@ -209,7 +236,6 @@ impl PoreSprings {
             elastic: 0.0,
         }
     }
-
 
     pub fn params(&self) -> &PoreSpringParams {
         &self.params
@@ -293,7 +319,7 @@ fn link_forces(c: &LinkConstants, xi: Vec2, xj: Vec2, wi: f64, wj: f64, breakage
 
 impl Interaction for PoreSprings {
     fn name(&self) -> &'static str {
-        "pore_springs"
+        self.name
     }
 
     fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {

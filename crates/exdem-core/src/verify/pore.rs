@@ -415,7 +415,7 @@ pub(crate) fn brazilian_split(mat: Material, radius: f64, r: f64, cap_dofs: u8, 
         vertices: (0..sides).map(|k| {
             let a = std::f64::consts::TAU * k as f64 / sides as f64;
             [radius * a.cos(), radius * a.sin()]
-        }).collect(),
+        }).collect(), holes: Vec::new(),
     };
     let discs = packing::lattice(&circle, Lattice::Hexagonal, r).expect("lattice");
     let areas = packing::tributary_areas(&circle, &discs);

@@ -17,9 +17,17 @@
 //!
 //! Hourglass control: W_hg = ½ Σ_i Σ_j k_ij |e_ij|², e_ij = (x_j − x_i) − F_i d_ij, the non-affine
 //! part of the link's relative displacement; it vanishes for every homogeneous deformation.
+//!
+//! Rotation tie (conservative form): W_r = ½ Σ_i k_r,i (θ_i − φ_i)², k_r,i = 4 μ_c,i A_i l with
+//! μ_c = `rotation_tie` · μ, ties each disc's own rotation θ_i to the continuum's rotation φ_i
+//! (the polar angle of F_i; ½ rot u in small strain). Without it the disc rotation is a free dof:
+//! contact shear on a surface disc spins it, and a body resting on the surface rolls on the discs
+//! as on rollers. Its stress −k_r (θ − φ) ∂φ/∂F joins P_i, so the forces stay −∂W/∂u exactly.
 
 mod cohesive;
 mod star;
+
+use std::f64::consts::{PI, TAU};
 
 use rayon::prelude::*;
 
@@ -84,6 +92,8 @@ pub struct ElasticWaveParams {
     /// The regions (indices) whose elements form the continuum; `None`: every element. Links to
     /// elements outside are left to other laws (e.g. a frame of pore springs standing on soil).
     pub regions: Option<Vec<u32>>,
+    /// μ_c / μ of the rotation tie (conservative form only; 0: disc rotations free).
+    pub rotation_tie: f64,
 }
 
 impl Default for ElasticWaveParams {
@@ -99,6 +109,7 @@ impl Default for ElasticWaveParams {
             shear_fracture_energy: None,
             criterion: FailureCriterion::Principal,
             regions: None,
+            rotation_tie: DEFAULT_ROTATION_TIE,
         }
     }
 }
@@ -125,6 +136,11 @@ pub enum FailureCriterion {
 /// speeds at order (kd)²).
 pub const DEFAULT_HOURGLASS: f64 = 0.1;
 
+/// Default μ_c / μ of the rotation tie: off, so that a `rot` boundary condition on a continuum
+/// element keeps meaning nothing for the continuum; 1 (a rotational frequency √(8 μ_c/ρ)/r, near
+/// the lattice's highest) for soil that a structure touches (docs/theory.md).
+pub const DEFAULT_ROTATION_TIE: f64 = 0.0;
+
 /// What the paper form reads of every neighbour besides the kinematics.
 #[derive(Clone, Copy, Debug, Default)]
 struct Local {
@@ -150,6 +166,13 @@ pub struct ElementState {
 
 /// Elements per parallel chunk; fixed so that sums come out the same for any thread count.
 const CHUNK: usize = 1024;
+
+/// M_i −= k_r,i (θ_i − φ_i): the rotation tie's moment on each disc.
+fn add_tie_moments(tie: &[f64], moment: &mut [f64]) {
+    for (m, t) in moment.iter_mut().zip(tie) {
+        *m -= t;
+    }
+}
 
 pub struct ElasticWave {
     params: ElasticWaveParams,
@@ -209,6 +232,8 @@ struct Work {
     pair: Vec<[f64; 4]>,
     /// Paper force form only.
     local: Vec<Local>,
+    /// k_r,i (θ_i − φ_i), the rotation tie's moment on the disc (with the sign of −M).
+    tie: Vec<f64>,
 }
 
 impl Work {
@@ -217,6 +242,7 @@ impl Work {
             v.resize(n, [0.0; 4]);
         }
         self.local.resize(n, Local::default());
+        self.tie.resize(n, 0.0);
     }
 }
 
@@ -276,6 +302,18 @@ fn polar(h: [f64; 4]) -> ([f64; 2], [f64; 3]) {
     let uzz = -s * h[1] + c * h[3] + (c - 1.0);
     let uxz = 0.5 * ((c * h[1] + s * (1.0 + h[3])) + (-s * (1.0 + h[0]) + c * h[2]));
     ([c, s], [uxx, uzz, uxz])
+}
+
+/// ∂φ/∂H of the continuum rotation φ (row-major [xx, xz, zx, zz]): the polar angle
+/// atan2(H_zx − H_xz, 2 + H_xx + H_zz), or ½ (H_zx − H_xz) in small strain.
+#[inline(always)]
+fn rotation_and_derivative(h: [f64; 4], corotational: bool) -> (f64, [f64; 4]) {
+    if !corotational {
+        return (0.5 * (h[2] - h[1]), [0.0, -0.5, 0.5, 0.0]);
+    }
+    let (y, x) = (h[2] - h[1], 2.0 + h[0] + h[3]);
+    let s = x * x + y * y;
+    (y.atan2(x), [-y / s, -x / s, x / s, -y / s])
 }
 
 /// The least principal value of a symmetric [xx, zz, xz].
@@ -537,12 +575,13 @@ impl ElasticWave {
     /// (1/A_i) ∮ u ⊗ n ds with u on a shared face the mean of both elements' linear
     /// reconstructions at its midpoint, and on the rest of the cell boundary (surface, cracks) the
     /// element's own; C_i makes it exact for linear fields whatever the cell.
-    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), x: &[Vec2], corotational: bool, work: &mut Work) {
+    fn strain_stage(&self, u: &(impl Fn(usize) -> Vec2 + Sync), theta: &[f64], x: &[Vec2], corotational: bool, work: &mut Work) {
         let stars = &self.stars;
         let angle = self.params.force == ForceForm::Paper;
         let cell = self.params.gradient == Gradient::Cell;
         // With the cell gradient the conservative M_i needs the neighbours' stress: stage 2a.
         let direct = !cell && self.params.force == ForceForm::Conservative;
+        let tie = if self.params.force == ForceForm::Conservative { self.params.rotation_tie } else { 0.0 };
         if cell {
             work.star.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, out)| {
                 for (k, g) in out.iter_mut().enumerate() {
@@ -559,8 +598,9 @@ impl ElasticWave {
             .zip(work.piola.par_chunks_mut(CHUNK))
             .zip(work.pair.par_chunks_mut(CHUNK))
             .zip(work.local.par_chunks_mut(CHUNK))
+            .zip(work.tie.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(chunk, (((strain, piola), pair), local))| {
+            .for_each(|(chunk, ((((strain, piola), pair), local), tie_out))| {
                 // The link sweep first, then the pointwise constitutive update: its short loop
                 // body lets many elements' square roots and divisions overlap.
                 for (k, h_out) in strain.iter_mut().enumerate() {
@@ -571,15 +611,26 @@ impl ElasticWave {
                         (true, false) => self.star_gradient(i, u, x),
                     };
                 }
-                for (k, (((h, p_out), m_out), lo)) in strain.iter().zip(piola.iter_mut()).zip(pair.iter_mut()).zip(local.iter_mut()).enumerate() {
+                for (k, ((((h, p_out), m_out), lo), t_out)) in strain.iter().zip(piola.iter_mut()).zip(pair.iter_mut()).zip(local.iter_mut()).zip(tie_out.iter_mut()).enumerate() {
                     let i = chunk * CHUNK + k;
+                    *t_out = 0.0;
                     if !self.active(i) {
                         (*p_out, *m_out) = ([0.0; 4], [0.0; 4]);
                         *lo = Local { rotation: [1.0, 0.0], b: 0.0, a: 0.0 };
                         continue;
                     }
                     let g = if cell { &star[i] } else { h };
-                    let (p, st) = self.constitutive(i, *h, corotational, angle);
+                    let (mut p, st) = self.constitutive(i, *h, corotational, angle);
+                    if tie > 0.0 {
+                        // P_i += ∂W_r/∂H_i / (A_i l) = −4 μ_c (θ_i − φ_i) ∂φ/∂H; with large rotations
+                        // the difference wrapped to (−π, π], so a fragment that turned over is not
+                        // wound back (the small-strain operator stays linear).
+                        let (phi, dphi) = rotation_and_derivative(*h, corotational);
+                        let gap = if corotational { (theta[i] - phi + PI).rem_euclid(TAU) - PI } else { theta[i] - phi };
+                        let k = 4.0 * tie * self.mu[i];
+                        p = add4(p, scale4(dphi, -k * gap));
+                        *t_out = k * self.weight[i] * gap;
+                    }
                     if cell {
                         *p_out = p;
                     }
@@ -684,7 +735,7 @@ impl ElasticWave {
         }
     }
 
-    /// Σ_i A_i l ψ(ε_i) + ½ Σ_i k_i Σ_j |e_ij|² of the strain state in `work` and the
+    /// Σ_i A_i l ψ(ε_i) + ½ Σ_i k_i Σ_j |e_ij|² + W_r of the strain state in `work` and the
     /// displacements of the last force evaluation, formed only when asked for: the step loop
     /// spends nothing on it.
     fn stored_energy(&self, work: &Work) -> f64 {
@@ -704,7 +755,9 @@ impl ElasticWave {
                     e[0] * e[0] + e[1] * e[1]
                 })
                 .sum();
-            elastic + 0.5 * stars.k_hourglass[i] * nonaffine
+            let k_tie = 4.0 * self.params.rotation_tie * self.mu[i] * self.weight[i];
+            let tie = if k_tie > 0.0 { 0.5 * work.tie[i] * work.tie[i] / k_tie } else { 0.0 };
+            elastic + 0.5 * stars.k_hourglass[i] * nonaffine + tie
         };
         // Summed chunk by chunk in order: the same for any thread count.
         let parts: Vec<f64> = (0..n.div_ceil(CHUNK)).into_par_iter().map(|c| (c * CHUNK..n.min((c + 1) * CHUNK)).map(element).sum()).collect();
@@ -791,8 +844,9 @@ impl Interaction for ElasticWave {
         });
         let u = |i: usize| displacement[i];
         let mut work = std::mem::take(&mut self.work);
-        self.strain_stage(&u, &e.reference, self.params.corotational, &mut work);
+        self.strain_stage(&u, &e.rotation, &e.reference, self.params.corotational, &mut work);
         self.force_stage(&u, &e.reference, &mut work, &mut out.translation);
+        add_tie_moments(&work.tie, &mut out.rotation);
         self.cohesive = self.cracks.add_forces(&e.position, &mut out.translation);
         self.elastic = Default::default();
         self.work = work;
@@ -815,10 +869,13 @@ impl Interaction for ElasticWave {
         f.clear();
         f.resize(n, [0.0; 2]);
         let (u, x) = (|i: usize| v.translation[i], &model.elements.reference);
-        self.strain_stage(&u, x, false, work);
+        self.strain_stage(&u, &v.rotation, x, false, work);
         self.force_stage(&u, x, work, f);
         for (yi, fi) in y.translation.iter_mut().zip(f.iter()) {
             *yi = sub(*yi, *fi);
+        }
+        for (yi, t) in y.rotation.iter_mut().zip(&work.tie) {
+            *yi += t;
         }
     }
 

@@ -304,3 +304,67 @@ fn links_break_on_their_strain() {
     assert!(!out.is_empty() && out.iter().all(|f| f.mode == FailureMode::Shear && horizontal(&model, f)));
     assert!(strain_failures(f, 1.0, 0.51 * g).1.is_empty());
 }
+
+#[test]
+fn disc_rotations_are_tied_to_the_continuum_rotation() {
+    // A rigid rotation of the patch by φ with the discs left unturned strains the tie: every
+    // continuum disc feels M = 4 μ_c A l φ towards the continuum; turned with it, nothing at all.
+    // Without the tie a disc spun by contact shear met no resistance, and a footing rolled on the
+    // soil discs as on rollers.
+    let mut model = block(material(0.3), Packing::Random, 0.4, 0.3, 0.03, 5).unwrap();
+    let n = model.elements.len();
+    let phi: f64 = 1e-3;
+    let (c, s) = (phi.cos(), phi.sin());
+    for i in 0..n {
+        let x = model.elements.reference[i];
+        model.elements.position[i] = [c * x[0] - s * x[1], s * x[0] + c * x[1]];
+    }
+    for gradient in [Gradient::Corrected, Gradient::Cell] {
+        let mut law = ElasticWave::new(&model, ElasticWaveParams { gradient, rotation_tie: 1.0, ..Default::default() });
+        let mut f = Dofs::zeros(n);
+        law.add_forces(&model, 0.0, &mut f);
+        let tied = (0..n).filter(|&i| law.stars().continuum[i]).count();
+        assert!(tied > n / 2);
+        for i in (0..n).filter(|&i| law.stars().continuum[i]) {
+            let expected = 4.0 * law.mu[i] * law.weight[i] * phi;
+            assert!((f.rotation[i] - expected).abs() <= 1e-9 * expected, "{gradient:?} element {i}: M = {}, expected {expected}", f.rotation[i]);
+        }
+        model.elements.rotation.fill(phi);
+        let mut f = Dofs::zeros(n);
+        law.add_forces(&model, 0.0, &mut f);
+        let scale = 4.0 * law.mu[0] * law.weight[0] * phi;
+        assert!(f.rotation.iter().all(|m| m.abs() <= 1e-9 * scale), "{gradient:?}: moments under a rigid rotation");
+        assert!(f.translation.iter().all(|q| crate::geom::norm(*q) <= 1e-9 * scale / 0.03), "{gradient:?}: forces under a rigid rotation");
+        model.elements.rotation.fill(0.0);
+    }
+}
+
+#[test]
+fn the_rotation_tie_is_conservative() {
+    // Forces and moments are −∂W/∂q of the stored energy, tie included.
+    let mut model = block(material(0.25), Packing::Random, 0.3, 0.3, 0.03, 6).unwrap();
+    let n = model.elements.len();
+    let u = random_field(n, 5, 1e-4);
+    let mut rnd = xorshift(11);
+    for i in 0..n {
+        model.elements.position[i] = add(model.elements.reference[i], u[i]);
+        model.elements.rotation[i] = 3e-3 * rnd();
+    }
+    let mut law = ElasticWave::new(&model, ElasticWaveParams { rotation_tie: 1.0, ..Default::default() });
+    let mut f = Dofs::zeros(n);
+    law.add_forces(&model, 0.0, &mut f);
+    let h = 1e-8;
+    for &i in &[0usize, n / 3, n / 2] {
+        let mut energy_at = |dx: f64, dr: f64| {
+            let mut m = model.clone();
+            m.elements.position[i][0] += dx;
+            m.elements.rotation[i] += dr;
+            let mut z = Dofs::zeros(n);
+            law.add_forces(&m, 0.0, &mut z);
+            law.energy().elastic
+        };
+        let (slope_x, slope_r) = ((energy_at(h, 0.0) - energy_at(-h, 0.0)) / (2.0 * h), (energy_at(0.0, h) - energy_at(0.0, -h)) / (2.0 * h));
+        assert!((slope_x + f.translation[i][0]).abs() <= 1e-5 * f.translation[i][0].abs().max(1e-3), "element {i}: dW/dx {slope_x} vs f {}", f.translation[i][0]);
+        assert!((slope_r + f.rotation[i]).abs() <= 1e-5 * f.rotation[i].abs().max(1e-3), "element {i}: dW/dθ {slope_r} vs M {}", f.rotation[i]);
+    }
+}
