@@ -22,7 +22,9 @@ demo: build
 
 test: build
 	cargo test --release --workspace --exclude exdem-py
-	$(PY) -m pytest -q tests
+	# Two test processes on the two cores, each engine single-threaded (the parallel paths are
+	# exercised by cargo test and by the thread-count tests, which set their own threads).
+	RAYON_NUM_THREADS=1 $(PY) -m pytest -q -n 2 tests
 
 verify: build
 	$(VENV)/bin/exdem verify

@@ -102,3 +102,62 @@ def test_elements_starting_inside_a_wall_are_an_error(cli, tmp_path):
     path.write_text(edit("from = [-1, 0]\nto = [2, 0]", "from = [-1, 0.02]\nto = [2, 0.02]"))
     r = cli("check", path)
     assert r.returncode == 2 and "wall[floor]" in r.stderr and "overlaps it by" in r.stderr, r.stderr
+
+
+# --- issue 13: no traceback on any input; every error on one line ------------------------------
+
+FEMA = '\ndofs = ["x"]\nmotion = { fema_p695 = 1111, duration = 1.0'
+BAD_INPUT = {
+    "non_utf8_byte": (GOOD.encode().replace(b'"base"', b'"ba\xffse"', 1), "case (line 2, column 12) = b'\\xff': not UTF-8"),
+    "binary_garbage": (bytes(range(256)) * 4, "case (line 2, column 118) = b'\\x80': not UTF-8"),
+    "datetime_value": (edit("duration = 0.01", "duration = 1979-05-27T07:32:00Z"), "stage[0].duration = 1979-05-27T07:32:00+00:00: a TOML date or time"),
+    "local_date_value": (edit("safety = 0.5", "safety = 1979-05-27"), "time.safety = 1979-05-27: a TOML date or time"),
+    "arrays_500_deep": ("x = " + "[" * 500 + "]" * 500 + "\n" + GOOD, "case (line 1) = TOML syntax"),
+    "bc_integer": (GOOD[: GOOD.index("[[bc]]")].replace('title = "base"', 'title = "base"\nbc = 5') + GOOD[GOOD.index("[time]"):], "bc (line 3)"),
+    "bc_list_of_integer": (GOOD[: GOOD.index("[[bc]]")].replace('title = "base"', 'title = "base"\nbc = [1]') + GOOD[GOOD.index("[time]"):], "bc[0] (line 3)"),
+    "motion_a_list": (edit('kind = "fixed"', 'kind = "acceleration"\nmotion = [1]'), "bc[0].motion = [1]: must be a table"),
+    "motion_a_string": (edit('kind = "fixed"', 'kind = "acceleration"\nmotion = "kobe"'), 'bc[0].motion = "kobe": must be a table'),
+    "motion_huge_integer_pga": (edit('kind = "fixed"', 'kind = "acceleration"' + FEMA + ", pga = 1" + "0" * 400 + " }"), "bc[0].motion.pga = 1000"),
+    "motion_datetime_delay": (edit('kind = "fixed"', 'kind = "acceleration"' + FEMA + ", delay = 1979-05-27T07:32:00Z }"), "bc[0].motion.delay = 1979-05-27T07:32:00+00:00"),
+    "motion_device_file": (edit('kind = "fixed"', 'kind = "acceleration"\nmotion = { file = "/dev/zero" }'), "is a device, pipe or socket"),
+    "nan_in_a_case_with_motions": (edit("E = 1e7", "E = nan").replace('kind = "fixed"', 'kind = "acceleration"' + FEMA + " }"), "material[0].E = nan: must be a finite number"),
+    "sensor_name_path": (GOOD + '\n[[sensor]]\nname = "../../x"\ngroup = "bottom"\n', 'sensor[0].name = "../../x": must not contain /'),
+    "sensor_name_slash": (GOOD + '\n[[sensor]]\nname = "a/b"\ngroup = "bottom"\n', 'sensor[0].name = "a/b"'),
+    "sensor_name_backslash": (GOOD + '\n[[sensor]]\nname = "a\\\\b"\ngroup = "bottom"\n', 'sensor[0].name = "a\\\\b"'),
+    "sensor_name_nul": (GOOD + '\n[[sensor]]\nname = "a\\u0000b"\ngroup = "bottom"\n', 'sensor[0].name = "a\\u0000b"'),
+    "sensor_name_newline": (GOOD + '\n[[sensor]]\nname = "a\\nb"\ngroup = "bottom"\n', 'sensor[0].name = "a\\nb"'),
+    "group_name_newline": (edit('group = "bottom"\nkind', 'group = "bot\\ntom"\nkind'), "bc[0].group"),
+    "material_name_control": (edit('name = "sand"', 'name = "sa\\u0085nd"'), "\\x85"),
+    "long_value": (edit('packing = "hexagonal"', 'packing = "' + "h" * 20000 + '"'), "region[0].packing"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_INPUT))
+def test_bad_input_gives_one_line_naming_field_and_value(cli, tmp_path, name):
+    content, expected = BAD_INPUT[name]
+    path = tmp_path / f"{name}.toml"
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    r = cli("check", path, timeout=60)
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    assert r.stderr.startswith("exdem: error: ") and r.stderr.endswith("\n") and len(r.stderr.splitlines()) == 1, repr(r.stderr)
+    assert expected in r.stderr, f"{expected!r} not in {r.stderr!r}"
+    assert not re.search(r"Traceback|panicked|RUST_BACKTRACE", r.stderr), r.stderr
+    assert len(r.stderr) < 1100, len(r.stderr)  # a long value is cut in the middle
+
+
+def test_a_case_path_that_is_not_a_regular_file_is_refused(cli, tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    for path, expected in ((fifo, "is a device, pipe or socket, not a case file"), (tmp_path, "is a directory"), ("/dev/zero", "is a device")):
+        r = cli("check", path, timeout=60)
+        assert r.returncode == 2 and expected in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
+
+
+def test_command_line_errors_are_one_line(cli):
+    for args in (("check",), ("frob",), ("modes", "x.toml", "--count", "many")):
+        r = cli(*args, timeout=60)
+        assert r.returncode == 2 and r.stderr.startswith("exdem: error: ") and len(r.stderr.splitlines()) == 1, r.stderr
+    r = cli("--help", timeout=60)
+    assert "exit status: 0 done" in r.stdout and "5 an internal error" in r.stdout

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 import exdem
 from conftest import ROOT
 
@@ -42,12 +44,26 @@ KNOWN_UNMET = {
 }
 
 
-def test_verify_all_cases_pass(cli):
-    r = cli("verify", "--json", timeout=900)
-    rows = [json.loads(line) for line in r.stdout.splitlines()]
-    failed = {row["id"] for row in rows if not row["passed"]}
-    assert failed == set(KNOWN_UNMET), [row for row in rows if (row["id"] in failed) != (row["id"] in KNOWN_UNMET)]
-    assert {"dem.collision_energy", "dem.restitution", "dem.incline", "dem.energy_drift", "dem.critical_dt"} <= {row["id"] for row in rows}
+def _case_ids():
+    from exdem import _core, verification
+
+    return list(_core.verify_ids()) + verification.all_ids()
+
+
+def test_verification_ids_cover_the_named_cases():
+    assert {"dem.collision_energy", "dem.restitution", "dem.incline", "dem.energy_drift", "dem.critical_dt",
+            "seismic.recorder", "seismic.interface_energy"} <= set(_case_ids())  # fmt: skip
+    assert set(KNOWN_UNMET) <= set(_case_ids())
+
+
+# One test per case, so that a parallel run (pytest -n) spreads them over the cores.
+@pytest.mark.parametrize("case_id", _case_ids())
+def test_verification_case(case_id):
+    (row,) = [r for r in exdem.verify([case_id]) if r["id"] == case_id]
+    if case_id in KNOWN_UNMET:
+        assert not row["passed"], f"{case_id} now passes: take it off KNOWN_UNMET"
+    else:
+        assert row["passed"], {k: row[k] for k in ("measures", "measured", "reference", "error", "tolerance")}
 
 
 def test_bench_json_reports_speeds(cli):
@@ -63,7 +79,10 @@ def test_check_warns_about_touching_regions_without_links(cli):
     assert r.returncode == 0, r.stderr
     assert "warning: regions lower and upper touch but share no link" in r.stdout
     r = cli("check", ROOT / "examples" / "site_response" / "case.toml")
-    assert "warning" not in r.stdout
+    # The demo's only warning: three hexagonal rows (r = 0.1 m) fill 0.55 of the beam's 0.6 m, so
+    # its top discs stop 0.053 m below the outline (nothing rests on the beam).
+    warnings = [line for line in r.stdout.splitlines() if line.startswith("warning")]
+    assert len(warnings) == 1 and warnings[0].startswith("warning: region frame: its discs reach z = 18.7 m at the top"), warnings
 
 
 def test_bench_runs_the_elastic_wave_problem(cli):

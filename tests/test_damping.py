@@ -43,23 +43,27 @@ def _window_kinetic(sim, idx, steps, windows):
 def test_mass_damping_acts_on_the_named_region_only():
     alpha = 3.0
     stage = {"name": "free", "duration": 1.0, "region_damping": [{"regions": ["ground"], "mass_damping": alpha}]}
-    sim = exdem.Simulation(_two_blocks(stage))
-    sim.use_stage("free")
-    ground, frame = sim.groups["ground"], sim.groups["frame"]
-    v = np.zeros((sim.n, 2))
-    v[ground, 0] = 0.01 * (sim.position[ground, 1] / 0.3)  # a sway of the soft block
-    v[frame, 0] = 0.01 * (sim.position[frame, 1] / 0.3)
-    sim.velocity = v
-    window = int(0.1 / sim.dt)
-    k_ground = _window_kinetic(sim, ground, window, 4)
-    sim2 = exdem.Simulation(_two_blocks(stage))
-    sim2.use_stage("free")
-    sim2.velocity = v
-    k_frame = _window_kinetic(sim2, frame, int(0.01 / sim2.dt), 4)
+
+    def swaying(block):
+        sim = exdem.Simulation(_two_blocks(stage))
+        sim.use_stage("free")
+        idx = np.setdiff1d(sim.groups[block], sim.groups["base"])  # the base row is held
+        v = np.zeros((sim.n, 2))
+        v[idx, 0] = 0.01 * (sim.position[idx, 1] / 0.3)
+        sim.velocity = v
+        return sim, idx
+
+    ground_sim, ground = swaying("ground")
+    k_ground = _window_kinetic(ground_sim, ground, int(0.1 / ground_sim.dt), 4)
     # Mass damping takes energy at the rate α × 2 KE, so the mean kinetic energy decays as e^{-αt}.
     rate = -np.polyfit(0.1 * np.arange(4), np.log(k_ground), 1)[0]
     assert rate == pytest.approx(alpha, rel=0.1)
-    assert k_frame.max() / k_frame.min() < 1.05  # the undamped block keeps its energy
+    # The frame block alone swaying: nothing damps it (the blocks are apart).
+    frame_sim, _ = swaying("frame")
+    start = frame_sim.energy()["kinetic"]
+    frame_sim.step(5000)
+    e = frame_sim.energy()
+    assert abs(e["damping_dissipated"]) < 1e-12 * start and e["kinetic"] + e["elastic"] > 0.99 * start
 
 
 def test_damping_relative_to_the_base_leaves_rigid_motion_alone():

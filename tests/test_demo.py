@@ -38,8 +38,11 @@ def test_soil_and_frame_laws_both_act_and_stay_in_their_own_regions():
     sim = exdem.Simulation(short_case())
     groups = sim.groups
     soil = np.concatenate([groups["gravel"], groups["clay"]])
+    concrete = groups["frame"]
     continuum = sim.element_fields()["continuum"] > 0.5
-    assert continuum[soil].all() and continuum.sum() == len(soil), "the elastic-wave law covers exactly the soil"
+    # The elastic-wave law covers soil and concrete; the bar nodes are the bar law's alone.
+    assert continuum[soil].all() and continuum[concrete].all() and continuum.sum() == len(soil) + len(concrete)
+    assert len(sim.bars["segments"]) > 0
     sim.use_stage("gravity")
     sim.step(1)
     weight = sim.mass * 9.81
@@ -65,16 +68,16 @@ def test_a_short_demo_run_writes_its_outputs(tmp_path):
     # The base is driven: the free-field base moves during the short shaking stage.
     base = read_sensor(tmp_path / "sensor_base.csv")
     assert np.abs(base["vx"]).max() > 0
-    with np.errstate(divide="ignore"):  # the base is held vertically: no vertical ratio
-        written = post(tmp_path, tmp_path / "post", figures=False)
+    written = post(tmp_path, tmp_path / "post", figures=False)
     names = {p.name for p in written}
     assert {"transfer_surface_base.csv", "drift_beam.csv", "spectra_beam.csv"} <= names
-    # Links: the soil's and the frame's, none from one to the other (they touch by contact).
+    # Links: the soil's, the concrete's, and the interface bonds from the frame to the clay only.
     links = np.genfromtxt(tmp_path / "links_final.csv", delimiter=",", names=True)
     sim = exdem.Simulation(short_case())
-    soil = np.zeros(sim.n, dtype=bool)
-    soil[np.concatenate([sim.groups["gravel"], sim.groups["clay"]])] = True
+    soil, frame, clay = (np.isin(np.arange(sim.n), sim.groups[g]) for g in ("gravel", "frame", "clay"))
+    soil |= clay
     i, j = links["i"].astype(int), links["j"].astype(int)
-    assert (soil[i] == soil[j]).all()
-    assert (soil[i]).sum() > 1000 and (~soil[i]).sum() > 300
+    across = soil[i] != soil[j]
+    assert across.sum() > 10 and (clay[i] | clay[j])[across].all() and (frame[i] | frame[j])[across].all()
+    assert (soil[i] & soil[j]).sum() > 1000 and (frame[i] & frame[j]).sum() > 300
     assert json.loads((tmp_path / "summary.json").read_text())["links"] == len(links)

@@ -49,8 +49,9 @@ def broken_links(out: Path):
 def animate(out: Path, start: float, path: Path) -> None:
     """The deposit (horizontal displacement relative to the base since the record started) and the
     frame at its true positions, side by side."""
-    frames = [(t, x, f) for t, x, f in read_frames(out, ("displacement", "radius", "continuum")) if t >= start - 1e-9]
-    soil = frames[0][2]["continuum"] > 0.5  # the elastic-wave law's elements
+    frames = [(t, x, f) for t, x, f in read_frames(out, ("displacement", "radius", "region")) if t >= start - 1e-9]
+    codes = json.loads((out / "summary.json").read_text())["codes"]["region"]
+    soil = np.isin(frames[0][2]["region"], [codes.index("gravel"), codes.index("clay")])
     t_broken, n_broken = broken_links(out)
     z = frames[0][1][soil, 1]
     base_row = z < z.min() + 0.1
@@ -120,7 +121,7 @@ def spectra_figure(post_dir: Path, path: Path) -> dict:
 
 def soil_column(case: dict, summary: dict) -> list:
     """The deposit under the free-field sensors as (thickness, V_s, ρ) from the surface down to the
-    base sensor: the regions of the case, top first."""
+    base sensor: the soil regions of the case (all but the frame), top first."""
     materials = {m["name"]: m for m in case["material"]}
     base_z = next(s["z"] for s in summary["sensors"] if s["name"] == "base")
     def heights(region):
@@ -130,7 +131,7 @@ def soil_column(case: dict, summary: dict) -> list:
         return min(z), max(z)
 
     layers = []
-    for region in sorted(case["region"], key=lambda r: -heights(r)[1]):
+    for region in sorted((r for r in case["region"] if r["name"] != "frame"), key=lambda r: -heights(r)[1]):
         m = materials[region["material"]]
         bottom, top = heights(region)
         vs = np.sqrt(m["E"] / (2 * (1 + m["nu"])) / m["rho"])
@@ -166,6 +167,22 @@ def transfer_figure(case: dict, summary: dict, post_dir: Path, path: Path) -> di
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return {"exdem_hz": peaks_below(d["frequency_hz"], d["tf_x"], 12.0, 2), "closed_form_hz": peaks_below(fine, closed, 12.0, 2)}
+
+
+def links_by_place(out: Path, summary: dict) -> dict:
+    """Links of the concrete that are softening (a crack opening) or broken, and the footing–clay
+    bonds broken, from links_final.csv and the region codes."""
+    links = np.genfromtxt(out / "links_final.csv", delimiter=",", names=True)
+    region = np.genfromtxt(out / "elements_final.csv", delimiter=",", names=True)["region"].astype(int)
+    frame = summary["codes"]["region"].index("frame")
+    ends = np.stack([region[links["i"].astype(int)], region[links["j"].astype(int)]]) == frame
+    concrete, bond = ends.all(0), ends.any(0) & ~ends.all(0)
+    return {
+        "frame_cracking": int(np.sum(concrete & (links["state"] == 1))),
+        "frame_broken": int(np.sum(concrete & (links["state"] == 2))),
+        "interface": int(bond.sum()),
+        "interface_broken": int(np.sum(bond & (links["state"] == 2))),
+    }
 
 
 def cracks_figure(out: Path, start: float, path: Path) -> None:
@@ -217,12 +234,14 @@ def main() -> int:
         "first_resonances": resonances,
         "total_wall_time_s": time.perf_counter() - wall,
     }
+    facts["links_by_place"] = links_by_place(out, summary)
     (out / "demo.json").write_text(json.dumps(facts, indent=2))
-    broken = summary["broken_links"]
+    where = facts["links_by_place"]
     print(f"portal frame on a layered deposit: {summary['elements']} elements, {summary['steps']} steps, {engine_wall:.0f} s engine, {facts['total_wall_time_s']:.0f} s in all")
     print(f"gravity stage ended at unbalanced-force ratio {facts['gravity_unbalanced_ratio']:.1e}")
     print("peak PSA (5 %): " + ", ".join(f"{k} {v:.2f} m/s²" for k, v in peaks.items()))
-    print(f"frame: peak storey drift {100 * facts['peak_storey_drift']:.2f} %, {broken['tension']} links broken in tension, {broken['shear']} in shear")
+    print(f"frame: peak storey drift {100 * facts['peak_storey_drift']:.2f} %, {where['frame_cracking']} links cracking and {where['frame_broken']} broken in the concrete; "
+          f"{where['interface_broken']} of {where['interface']} footing–clay bonds broken")  # fmt: skip
     print("first resonances (Hz): exdem " + ", ".join(f"{f:.2f}" for f in resonances["exdem_hz"]) + "; 1-D closed form " + ", ".join(f"{f:.2f}" for f in resonances["closed_form_hz"]))
     for name in ("surface_motion.png", "spectra.png", "transfer_function.png", "post/drift.png", "cracks.png", "animation.gif", "elements.pvd", "demo.json"):
         print(f"  {out / name}")

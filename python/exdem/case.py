@@ -487,7 +487,7 @@ def check_document(doc: Mapping[str, Any], as_json: bool = False) -> None:
     form for. Each gives a one-line :class:`InputError` naming the field."""
     for path, value in _leaves(doc):
         if isinstance(value, (datetime.date, datetime.time)):  # a datetime is a date
-            raise InputError(f"{_field_name(path)} = {value.isoformat()}: a TOML date or time; no case field takes one")
+            raise InputError(_one_line(f"{_field_name(path)} = {value.isoformat()}: a TOML date or time; no case field takes one"))
         if as_json:
             if isinstance(value, float) and not math.isfinite(value):
                 raise _bad(_field_name(path), value, "must be a finite number")

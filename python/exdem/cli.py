@@ -103,15 +103,17 @@ def _cmd_post(args) -> int:
 
 
 EXIT_STATUSES = """exit status: 0 done; 1 `exdem verify`: a case failed; 2 input error (a bad case, record or
-option: one line `exdem: error: <field> = <value>: <rule>`); 3 the run became unstable; 4 a file
-could not be read or written; 5 an internal error of exdem (please report it with the case);
-130 interrupted."""
+option: one line `exdem: error: <field> = <value>: <rule>`); 3 the run (or the trial steps of
+`exdem check`) became unstable; 4 a file could not be read or written; 5 an internal error of exdem
+(please report it with the case); 130 interrupted."""
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: str, limit: int = 1000) -> str:
     """A message on one line: control characters and line separators (in names and values the
-    engine echoes) written as escapes, ``\\n``, ``\\x00``, …"""
-    return re.sub(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]", lambda m: repr(m.group())[1:-1], str(text))
+    engine echoes) written as escapes, ``\\n``, ``\\x00``, …; over ``limit`` characters, its
+    middle (a long value) cut out, so the field at the start and the rule at the end stay."""
+    text = re.sub(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]", lambda m: repr(m.group())[1:-1], str(text))
+    return text if len(text) <= limit else f"{text[: limit * 2 // 3]} ... {text[-(limit // 3) :]}"
 
 
 class _Parser(argparse.ArgumentParser):

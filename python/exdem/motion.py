@@ -17,7 +17,9 @@ in m/s², with its metadata. Readers:
 
 Every malformed file raises :class:`MotionFileError` (an :class:`exdem.InputError`) with a
 one-line message ``<file>:<line>: <what is wrong>``; a path that is not a regular file, or one
-larger than :data:`MAX_RECORD_BYTES`, is refused before it is opened.
+larger than :data:`MAX_RECORD_BYTES`, is refused before it is opened. Numbers must be finite,
+counts at most 2⁵³ in size and the time step between :data:`MIN_STEP` and :data:`MAX_STEP`; a
+line quoted in a message is cut to :data:`QUOTE_CHARS` characters, control characters escaped.
 
 Units: accelerations are m/s² everywhere in this API unless a ``unit`` is given; a target PGA
 may also be a string with its unit (:func:`parse_pga`: ``"0.3g"``, ``"300 gal"``, ``"2.9 m/s2"``).
@@ -390,12 +392,12 @@ def _read_lines(path) -> list[str]:
     except UnicodeDecodeError as e:
         line = data[: e.start].count(b"\n") + 1
         raise _fail(path, line, f"non-ASCII byte {data[e.start : e.end]!r} in a text record file") from None
-    # Lines end at "\n" only (and "\r\n"): line numbers are an editor's, whatever other control
-    # characters (form feeds, vertical tabs) the file holds; those then fail as text.
-    lines = text.split("\n")
+    # Lines end at "\n", "\r\n" or "\r" only (not at the form feeds and vertical tabs that
+    # str.splitlines also takes): line numbers are an editor's, and those characters fail as text.
+    lines = re.split(r"\r\n|\r|\n", text)
     if lines[-1] == "":
         lines.pop()
-    return [line[:-1] if line.endswith("\r") else line for line in lines]
+    return lines
 
 
 KNET_HEADER = (

@@ -148,6 +148,8 @@ def floating_bodies(case: Mapping[str, Any], sim: Simulation, names: list[str]) 
     held = (np.asarray(sim._sim.prescribed) != 0) | _on_walls(case, sim)
     for side in case.get("absorbing", []) + case.get("free_field", []):
         held[sim.groups[side["group"]]] = True
+    for bars in case.get("bars", []):  # bar nodes hang on their concrete by bond, not by links
+        held[sim.groups[bars["name"]]] = True
     owner = np.full(sim.n, "", dtype=object)
     for name in names:
         owner[sim.groups[name]] = name

@@ -19,7 +19,9 @@ pub fn pairs_within(position: &[Vec2], radius: &[f64], margin: impl Fn(f64, f64)
             hi[d] = hi[d].max(p[d]);
         }
     }
-    let dims = [0, 1].map(|d| (((hi[d] - lo[d]) / cell).floor() as usize + 1).min(1 << 20));
+    // Capped before the cast: an element flung to infinity (an unstable step, caught after it)
+    // must not wrap the count to zero cells.
+    let dims = [0, 1].map(|d| ((hi[d] - lo[d]) / cell).floor().clamp(0.0, ((1 << 20) - 1) as f64) as usize + 1);
     let key = |p: Vec2| {
         let c = [0, 1].map(|d| (((p[d] - lo[d]) / cell) as usize).min(dims[d] - 1));
         (c[0], c[1])
