@@ -165,6 +165,18 @@ def _(r, ax):
     ax.set_title(f"Recorder, interval 200 steps: worst error {r['error'] * 100:.2f} % of the peak", fontsize=9)
 
 
+@plot("seismic.interface_energy")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["growth_linked"], lw=0.8, label="linked (interface law)")
+    ax.plot(s["time"], s["growth_contact"], lw=0.8, label="contact")
+    ax.axhline(r["tolerance"], color="r", ls=":", label="tolerance")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("energy rise / pluck energy")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Block swaying on the soil, 1e5 undamped steps: worst {r['error']:.1e}", fontsize=9)
+
+
 @plot("seismic.free_field")
 def _(r, ax):
     s = r["series"]
