@@ -23,3 +23,16 @@ def test_a_hole_outside_the_region_is_refused():
               "holes": [[[0.5, 0.4], [0.7, 0.4], [0.6, 0.45]]]}  # fmt: skip
     with pytest.raises(exdem.InputError, match=r"region\[block\]\.holes = 1 holes: holes\[0\]: vertex \[0\.7, 0\.4\] lies outside the outline"):
         exdem.Simulation(small_case(region=[region]))
+
+
+def test_sizes_that_cannot_run_are_refused_before_any_memory_is_taken():
+    member = {"name": "beam", "material": "rock", "points": [[0, 0], [1, 0]], "depth": 0.2, "rows": 1_000_000_000}
+    with pytest.raises(exdem.InputError, match=r"member\[beam\]\.points = about .* elements .*more than 10000000 in one member"):
+        exdem.Simulation(small_case(member=[member], links={}, laws={"pore_springs": {"breakage": "none"}}))
+    with pytest.raises(exdem.InputError, match=r"time\.safety = 5e-324: gives a step dt = 0e0 s, too small"):
+        exdem.Simulation(small_case(time={"safety": 5e-324}))
+    with pytest.raises(exdem.InputError, match=r"stage\[settle\]\.duration = 1e308: is .* steps .*at most 1e12 steps in a run"):
+        exdem.Simulation(small_case(stage=[{"name": "settle", "duration": 1e308}]))
+    many = [{"name": f"s{k}", "steps": 600_000_000_000} for k in range(2)]
+    with pytest.raises(exdem.InputError, match=r"stage\[s1\]\.duration = 600000000000: the stages add up to 1200000000000 steps"):
+        exdem.Simulation(small_case(stage=many))

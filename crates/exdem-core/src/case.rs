@@ -967,6 +967,10 @@ impl CaseFile {
     }
 }
 
+/// The most steps a run may take (all stages): 1e12 steps is years of computing, and keeps every
+/// count and product of counts far inside u64.
+const MAX_STEPS: u64 = 1_000_000_000_000;
+
 impl Prepared {
     /// Apply a stage's damping, gravity (or its ramp), breakage and walls to the simulation.
     pub fn enter_stage(&mut self, stage: &Stage) {
@@ -1731,6 +1735,12 @@ impl CaseFile {
                 self.time.safety * critical.dt_critical
             }
         };
+        // A step that underflows (safety 5e-324, a critical step of 1e-320 s) would freeze time.
+        if !(sim.dt >= 1e-15 * critical.dt_critical.min(1.0) && sim.dt > 0.0) {
+            let field = if self.time.dt.is_some() { "time.dt" } else { "time.safety" };
+            let value = self.time.dt.unwrap_or(self.time.safety);
+            return Err(Error::input(field, value, format!("gives a step dt = {:e} s, too small to advance the run (critical step {:.4e} s)", sim.dt, critical.dt_critical)));
+        }
 
         let mut loads = Vec::new();
         for (k, l) in self.load.iter().enumerate() {
@@ -1812,11 +1822,22 @@ impl CaseFile {
         for s in &self.stage {
             let at = format!("stage[{}]", s.name);
             let steps = match (s.duration, s.steps) {
-                (Some(d), None) => (positive(format!("{at}.duration"), d)? / sim.dt).ceil() as u64,
+                (Some(d), None) => {
+                    let n = (positive(format!("{at}.duration"), d)? / sim.dt).ceil();
+                    if n > MAX_STEPS as f64 {
+                        return Err(Error::input(format!("{at}.duration"), d, format!("is {n:.3e} steps of dt = {:.4e} s; at most {MAX_STEPS:e} steps in a run", sim.dt)));
+                    }
+                    n as u64
+                }
+                (None, Some(n)) if n > MAX_STEPS => return Err(Error::input(format!("{at}.steps"), n, format!("at most {MAX_STEPS:e} steps in a run"))),
                 (None, Some(n)) if n > 0 => n,
                 (None, Some(n)) => return Err(Error::input(format!("{at}.steps"), n, "must be > 0")),
                 _ => return Err(Error::input(format!("{at}.duration"), "(missing)", "give exactly one of duration or steps")),
             };
+            let so_far: u64 = stages.iter().map(|s: &Stage| s.steps).sum();
+            if so_far + steps > MAX_STEPS {
+                return Err(Error::input(format!("{at}.duration"), s.duration.map_or(steps as f64, |d| d), format!("the stages add up to {} steps; at most {MAX_STEPS:e} steps in a run", so_far + steps)));
+            }
             if !(s.mass_damping >= 0.0 && s.mass_damping.is_finite()) {
                 return Err(Error::input(format!("{at}.mass_damping"), s.mass_damping, "must be >= 0 (1/s)"));
             }

@@ -13,7 +13,23 @@ pub enum Error {
 
 impl Error {
     pub fn input(field: impl Into<String>, value: impl fmt::Display, rule: impl Into<String>) -> Error {
-        Error::Input { field: field.into(), value: value.to_string(), rule: rule.into() }
+        Error::Input { field: field.into(), value: short_value(value.to_string()), rule: rule.into() }
+    }
+}
+
+/// A value as a message shows it: a number that Display writes with hundreds of digits (1e308,
+/// 5e-324) in exponent form, other text cut to 120 characters with its control characters
+/// escaped, so that every message stays one readable line.
+fn short_value(text: String) -> String {
+    if text.len() > 24 {
+        if let Ok(x) = text.parse::<f64>() {
+            return format!("{x:e}");
+        }
+    }
+    let escaped: String = text.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect();
+    match escaped.char_indices().nth(120) {
+        Some((cut, _)) => format!("{}…", &escaped[..cut]),
+        None => escaped,
     }
 }
 

@@ -23,6 +23,9 @@
 use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::packing::Disc;
 
+/// The most elements one member may have (as a packing's discs).
+const MAX_MEMBER_ELEMENTS: usize = 10_000_000;
+
 /// The geometry of one member.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Member {
@@ -113,14 +116,23 @@ impl Member {
             return Err(format!("rows = {}: bending needs at least two element rows", self.rows));
         }
         let r = self.depth / (self.rows as f64 * 3f64.sqrt());
+        let mut elements = 0.0;
         for (k, w) in self.points.windows(2).enumerate() {
             if !(w[0][0].is_finite() && w[0][1].is_finite() && w[1][0].is_finite() && w[1][1].is_finite()) {
                 return Err(format!("points = point {k}: coordinates must be finite"));
             }
             let length = norm(sub(w[1], w[0]));
+            if !length.is_finite() {
+                return Err(format!("points = segment {k}: its length overflows"));
+            }
             if length < 2.0 * r {
                 return Err(format!("points = segment {k} of {length} m: shorter than two element spacings ({:.4} m)", 2.0 * r));
             }
+            elements += (length / (2.0 * r) + 1.0) * self.rows as f64;
+        }
+        // The same bound as a packing's: beyond it the model would not fit in memory.
+        if elements > MAX_MEMBER_ELEMENTS as f64 {
+            return Err(format!("points = about {elements:.3e} elements ({} rows of r = {r:.3e} m): more than {MAX_MEMBER_ELEMENTS} in one member", self.rows));
         }
         Ok(())
     }
