@@ -14,7 +14,7 @@ mutated file into a folder and prints the failures.
 Speed: a fresh ``exdem`` process spends about a second importing numpy and scipy, which for 200
 mutations on two cores is more than this test may take. So each mutation runs the ``exdem``
 command's own ``main(["check", path])`` inside a worker process that checks one mutated file
-after another, with the memory limit and, per file, the timeout: a worker that crashes or hangs
+after another, with the memory and CPU-time limits: a worker that crashes or runs away
 is ended, the file it was on is the failure, and a new worker takes the rest. Stdout and stderr
 (file descriptors 1 and 2, so a Rust panic message is caught too) go to one file per mutation. A
 sample of the mutations also runs through the installed ``exdem`` command itself, which must
@@ -30,11 +30,9 @@ import os
 import random
 import re
 import resource
-import select
 import subprocess
 import sys
 import tempfile
-import time
 import tomllib
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -48,7 +46,9 @@ EXDEM = Path(sys.executable).parent / "exdem"
 CASES = ("site_response", "notched_beam")
 PER_CASE = 100
 SEED = 13
-TIMEOUT_S = 60
+# A runaway check is stopped by CPU time, not by the clock, so that a slow or loaded machine gives
+# the same verdict: a worker past this many CPU seconds is killed (SIGXCPU) on the file it was on.
+CPU_LIMIT_S = 300
 MEMORY_LIMIT = 4 * 2**30  # address space of each `exdem check`, bytes
 # Statuses of `exdem check` (exdem --help): 0 valid, 2 input error, 3 unstable trial steps.
 STATUSES = (0, 2, 3)
@@ -199,15 +199,13 @@ def mutations(case: str, count: int = PER_CASE, seed: int = SEED) -> list[tuple[
 
 def _limit_memory():
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+    resource.setrlimit(resource.RLIMIT_CPU, (CPU_LIMIT_S, CPU_LIMIT_S))
 
 
-def check_file(path: Path) -> tuple[int | None, str]:
-    """(status, stderr) of the installed ``exdem check path``; status None past the timeout."""
-    try:
-        r = subprocess.run([str(EXDEM), "check", str(path)], capture_output=True, timeout=TIMEOUT_S,
-                           preexec_fn=_limit_memory, cwd=path.parent)  # fmt: skip
-    except subprocess.TimeoutExpired:
-        return None, f"no answer in {TIMEOUT_S} s"
+def check_file(path: Path) -> tuple[int, str]:
+    """(status, stderr) of the installed ``exdem check path`` (negative: killed by a signal,
+    e.g. past its CPU-time limit)."""
+    r = subprocess.run([str(EXDEM), "check", str(path)], capture_output=True, preexec_fn=_limit_memory, cwd=path.parent)
     return r.returncode, r.stderr.decode("utf-8", "backslashreplace")
 
 
@@ -243,22 +241,17 @@ def _stderr_of(path: str) -> str:
         return ""
 
 
-def check_files(paths: list[Path]) -> dict[str, tuple[int | None, str]]:
+def check_files(paths: list[Path]) -> dict[str, tuple[int, str]]:
     """(status, stderr) of ``exdem check`` on each file, by a worker process (see the module's
-    docstring); status None for a file still running after the timeout, negative for a worker
-    killed by a signal on that file."""
-    results: dict[str, tuple[int | None, str]] = {}
+    docstring); status negative for a worker killed by a signal on that file (a crash, or past
+    its CPU-time limit)."""
+    results: dict[str, tuple[int, str]] = {}
     todo = [str(p) for p in paths]
     while todo:
         proc = subprocess.Popen([sys.executable, "-c", WORKER, *todo], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, preexec_fn=_limit_memory, cwd=Path(todo[0]).parent)  # fmt: skip
-        fd, buffer, current, deadline = proc.stdout.fileno(), b"", None, time.monotonic() + TIMEOUT_S
+        fd, buffer, current = proc.stdout.fileno(), b"", None
         while True:
-            ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
-            if not ready:
-                proc.kill()
-                results[current or todo[0]] = (None, f"no answer in {TIMEOUT_S} s")
-                break
             chunk = os.read(fd, 65536)
             if not chunk:  # the worker ended: done, or killed on the current file
                 status = proc.wait()
@@ -272,7 +265,7 @@ def check_files(paths: list[Path]) -> dict[str, tuple[int | None, str]]:
             for line in lines:
                 kind, path, *rest = json.loads(line)
                 if kind == "start":
-                    current, deadline = path, time.monotonic() + TIMEOUT_S
+                    current = path
                 else:
                     results[path], current = (rest[0], _stderr_of(path)), None
         proc.stdout.close()
@@ -284,10 +277,8 @@ def check_files(paths: list[Path]) -> dict[str, tuple[int | None, str]]:
     return results
 
 
-def problem(status: int | None, stderr: str) -> str | None:
+def problem(status: int, stderr: str) -> str | None:
     """What is wrong with one run's outcome, or None."""
-    if status is None:
-        return stderr
     if "Traceback" in stderr or "panicked at" in stderr:
         return f"status {status}: {stderr.strip()[-600:]}"
     if status not in STATUSES:
@@ -505,8 +496,7 @@ if __name__ == "__main__":
     folder = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="exdem-fuzz-"))
     folder.mkdir(parents=True, exist_ok=True)
     count = int(sys.argv[2]) if len(sys.argv) > 2 else PER_CASE
-    started = time.monotonic()
     failures, outcomes = fuzz(write_mutations(folder, count=count))
     for case, label, p in failures:
         print(f"{case}: {label}: {p}")
-    print(f"{len(outcomes)} mutations, {len(failures)} failures in {time.monotonic() - started:.0f} s; files in {folder}")
+    print(f"{len(outcomes)} mutations, {len(failures)} failures; files in {folder}")
