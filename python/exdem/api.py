@@ -54,15 +54,18 @@ def run(case: str | Path | Mapping[str, Any], out: str | Path, progress: bool = 
 
 
 def _write_motion_histories(out: Path, histories: dict) -> None:
-    # A motion_*.csv left by an earlier run in this folder would pass for one of this run's.
+    # A motion_*.csv left by an earlier run in this folder would pass for one of this run's; a
+    # link of that name is removed too, never written through.
     for stale in list(out.glob("motion_*.csv")) + list(out.glob(".motion_*.csv.tmp")):
-        if stale.is_file():
+        if stale.is_file() or stale.is_symlink():
             stale.unlink()
     for name, (time, accel) in histories.items():
         rows = ["time,acceleration"] + [f"{t!r},{a!r}" for t, a in zip(time.tolist(), accel.tolist())]
         tmp = out / f".{name}.tmp"
-        tmp.write_text("\n".join(rows) + "\n")
-        os.replace(tmp, out / name)  # atomic: a reader never sees half a file
+        # Created exclusively: a link put in its place meanwhile is an error, not a way out of `out`.
+        with os.fdopen(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644), "w") as f:
+            f.write("\n".join(rows) + "\n")
+        os.replace(tmp, out / name)  # atomic: a reader never sees half a file; a link there is replaced
 
 
 def check(case: str | Path | Mapping[str, Any]) -> dict:

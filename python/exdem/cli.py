@@ -6,7 +6,9 @@ import argparse
 import json
 import math
 import re
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from . import __version__
@@ -123,6 +125,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, _one_line(f"exdem: error: {message} (usage: {' '.join(self.format_usage().split()[1:])})") + "\n")
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _Parser(prog="exdem", description="2-D Extended Distinct Element Method", epilog=EXIT_STATUSES)
     parser.add_argument("--version", action="version", version=f"exdem {__version__}")
@@ -166,6 +172,10 @@ def main(argv: list[str] | None = None) -> int:
 
         return bench(argv[1:])
     args = parser.parse_args(argv)
+    # SIGTERM (kill, a batch system's time limit) stops a run like Ctrl-C: the engine finishes
+    # the step, writes its files and summary.json ("interrupted") and exdem exits with status 4.
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
 
     def say(message: str) -> None:
         print(_one_line(message), file=sys.stderr)

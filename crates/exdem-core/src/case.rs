@@ -1004,6 +1004,50 @@ fn finite_all(field: &str, values: &[f64]) -> Result<()> {
     }
 }
 
+/// Longest name, in bytes: `sensor_<name>.csv`, `spectra_<name>.png`, … stay well inside a file
+/// name's 255 bytes.
+const MAX_NAME_BYTES: usize = 100;
+
+/// Names are echoed on one line, and sensor, region, member, bars and group names become file
+/// names (`sensor_<name>.csv`) or may: no path separator or `..` there (a file outside `--out`),
+/// no control or line-separator character anywhere, at most [`MAX_NAME_BYTES`].
+fn check_name(field: String, name: &str, file_name: bool) -> Result<()> {
+    let rule = if name.chars().any(|c| c.is_control() || matches!(c, '\u{2028}' | '\u{2029}')) {
+        "must not contain NUL or another control or line-separator character"
+    } else if file_name && name.contains(['/', '\\']) {
+        "must not contain / or \\: it becomes part of a file name"
+    } else if file_name && name.contains("..") {
+        "must not contain `..`: it becomes part of a file name"
+    } else if name.len() > MAX_NAME_BYTES {
+        "longer than 100 bytes"
+    } else {
+        return Ok(());
+    };
+    Err(Error::input(field, format!("{name:?}"), rule))
+}
+
+impl CaseFile {
+    /// Every name of the case, before anything is built.
+    fn check_names(&self) -> Result<()> {
+        let all = [
+            ("sensor", true, self.sensor.iter().map(|s| s.name.as_str()).collect::<Vec<_>>()),
+            ("region", true, self.region.iter().map(|r| r.name.as_str()).collect()),
+            ("member", true, self.member.iter().map(|m| m.name.as_str()).collect()),
+            ("bars", true, self.bars.iter().map(|b| b.name.as_str()).collect()),
+            ("group", true, self.group.iter().map(|g| g.name.as_str()).collect()),
+            ("material", false, self.material.iter().map(|m| m.name.as_str()).collect()),
+            ("wall", false, self.wall.iter().map(|w| w.name.as_str()).collect()),
+            ("stage", false, self.stage.iter().map(|s| s.name.as_str()).collect()),
+        ];
+        for (what, file_name, names) in all {
+            for (k, name) in names.into_iter().enumerate() {
+                check_name(format!("{what}[{k}].name"), name, file_name)?;
+            }
+        }
+        Ok(())
+    }
+}
+
 fn unique<'a>(what: &str, names: impl Iterator<Item = &'a str>) -> Result<()> {
     let mut seen = std::collections::HashSet::new();
     for n in names {
@@ -1429,6 +1473,7 @@ fn pore_spring_params(ps: &PoreSpringsSpec, model: &Model, regions: Option<Vec<u
 impl CaseFile {
     /// Build the model, laws, conditions, time step and stages; every rule checked here.
     pub fn prepare(&self) -> Result<Prepared> {
+        self.check_names()?;
         let spec = &self.model;
         positive("model.depth".into(), spec.depth)?;
         finite_all("model.gravity", &spec.gravity)?;
@@ -2029,6 +2074,30 @@ duration = 0.01
         assert!(msg.starts_with("laws.elastic_wave.shear_fracture_energy = -1") && msg.contains("> 0"), "{msg}");
         let msg = error_of(&strong.replace("hourglass = 0.2", "breakage = \"brittle\"\nshear_fracture_energy = 200"));
         assert!(msg.starts_with("laws.elastic_wave.shear_fracture_energy") && msg.contains("only used"), "{msg}");
+    }
+
+    #[test]
+    fn names_that_would_leave_the_output_folder_or_break_a_line_are_refused_before_building() {
+        let sensor = |name: &str| GOOD.replace("[[stage]]", &format!("[[sensor]]\nname = {}\ngroup = \"bottom\"\n[[stage]]", serde_json::to_string(name).unwrap()));
+        for (name, rule) in [
+            ("x/../../escaped", "must not contain / or \\"),
+            ("a\\b", "must not contain / or \\"),
+            ("..", "must not contain `..`"),
+            ("a\u{0}b", "control"),
+            ("a\nb", "control"),
+            ("a\u{2028}b", "line-separator"),
+            (&"s".repeat(101), "longer than 100 bytes"),
+        ] {
+            let msg = error_of(&sensor(name));
+            assert!(msg.starts_with("sensor[0].name = \"") && msg.contains(rule) && !msg.contains('\n'), "{name:?}: {msg}");
+        }
+        CaseFile::from_toml(&sensor(&"s".repeat(100))).unwrap().prepare().unwrap();
+        // Group and region names too; a material's may hold a slash, not a control character.
+        assert!(error_of(&GOOD.replace("name = \"bottom\"", "name = \"../b\"")).starts_with("group[0].name = \"../b\""));
+        assert!(error_of(&GOOD.replace("name = \"block\"", "name = \"a/b\"")).starts_with("region[0].name"));
+        let material = GOOD.replace("name = \"sand\"", "name = \"C30/37\"").replace("material = \"sand\"", "material = \"C30/37\"");
+        CaseFile::from_toml(&material).unwrap().prepare().unwrap();
+        assert!(error_of(&GOOD.replace("name = \"settle\"", "name = \"a\\tb\"")).starts_with("stage[0].name = \"a\\tb\": must not contain NUL"));
     }
 
     #[test]

@@ -53,6 +53,33 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     sync_dir(dir)
 }
 
+/// Write `bytes` over the regular file at `path` in its own blocks (no new file, so it works on a
+/// full disk when the file is at least as long), then cut it to `bytes`. Not atomic: the fallback
+/// when [`write_atomic`] cannot create its temporary file. A link at `path` is not followed.
+pub fn overwrite_in_place(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    if !fs::symlink_metadata(path)?.file_type().is_file() {
+        return Err(invalid_input(format!("{} is not a regular file", path.display())));
+    }
+    let mut file = OpenOptions::new().write(true).open(path)?;
+    file.write_all(bytes)?;
+    file.set_len(bytes.len() as u64)?;
+    file.sync_all()
+}
+
+/// Unlink `path` if it is anything but a directory (a missing path is fine); a directory
+/// there is an error, as a file cannot replace it.
+pub fn remove_file_or_link(path: &Path) -> io::Result<()> {
+    match fs::symlink_metadata(path) {
+        Ok(meta) if meta.is_dir() => Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!("{} is a directory, not a file exdem can write", path.display()),
+        )),
+        Ok(_) => fs::remove_file(path),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e),
+    }
+}
+
 /// Makes the rename itself durable, not only the file contents.
 #[cfg(unix)]
 fn sync_dir(dir: &Path) -> io::Result<()> {
@@ -364,7 +391,9 @@ pub struct CsvHistory {
 }
 
 impl CsvHistory {
-    /// Creates (or truncates) `path` and writes the header row.
+    /// Creates `path` afresh and writes the header row. Whatever is already there (a file, a
+    /// symbolic link, a hard link to someone else's file) is unlinked first, never written
+    /// through; the new file is created exclusively, so a link put back in between is an error.
     pub fn create(path: &Path, header: &[&str]) -> io::Result<CsvHistory> {
         if header.is_empty() {
             return Err(invalid_input(format!(
@@ -372,7 +401,9 @@ impl CsvHistory {
                 path.display()
             )));
         }
-        let mut out = BufWriter::new(File::create(path)?);
+        remove_file_or_link(path)?;
+        let file = OpenOptions::new().write(true).create_new(true).open(path)?;
+        let mut out = BufWriter::new(file);
         for (i, name) in header.iter().enumerate() {
             if i > 0 {
                 out.write_all(b",")?;
@@ -806,6 +837,49 @@ mod tests {
         let err = history.row(&[1.0, 2.0]).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
         assert!(CsvHistory::create(&dir.join("none.csv"), &[]).is_err());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn csv_history_and_atomic_writes_replace_links_and_never_write_through_them() {
+        let dir = scratch_dir("links");
+        let victim = dir.join("victim.txt");
+        fs::write(&victim, b"keep").unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("energy.csv")).unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("summary.json")).unwrap();
+        std::os::unix::fs::symlink(dir.join("absent"), dir.join("dangling.csv")).unwrap();
+        fs::hard_link(&victim, dir.join("hard.csv")).unwrap();
+        for name in ["energy.csv", "dangling.csv", "hard.csv"] {
+            CsvHistory::create(&dir.join(name), &["time"]).unwrap().row(&[1.0]).unwrap();
+        }
+        write_atomic(&dir.join("summary.json"), b"{}").unwrap();
+        assert_eq!(fs::read(&victim).unwrap(), b"keep");
+        assert!(!dir.join("absent").exists());
+        for name in ["energy.csv", "dangling.csv", "hard.csv", "summary.json"] {
+            assert!(fs::symlink_metadata(dir.join(name)).unwrap().file_type().is_file(), "{name}");
+        }
+        assert_eq!(fs::read_to_string(dir.join("hard.csv")).unwrap(), "time\n1\n");
+        fs::create_dir(dir.join("taken.csv")).unwrap();
+        assert!(CsvHistory::create(&dir.join("taken.csv"), &["time"]).is_err());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn overwrite_in_place_reuses_the_file_and_never_follows_a_link() {
+        use std::os::unix::fs::MetadataExt;
+        let dir = scratch_dir("in_place");
+        let path = dir.join("summary.json");
+        write_atomic(&path, format!("{{\"status\": \"running\"}}{}", " ".repeat(100)).as_bytes()).unwrap();
+        let inode = fs::metadata(&path).unwrap().ino();
+        overwrite_in_place(&path, b"{\"status\": \"failed\"}").unwrap();
+        assert_eq!(fs::read_to_string(&path).unwrap(), "{\"status\": \"failed\"}");
+        assert_eq!(fs::metadata(&path).unwrap().ino(), inode);
+        std::os::unix::fs::symlink(&path, dir.join("link.json")).unwrap();
+        assert!(overwrite_in_place(&dir.join("link.json"), b"x").is_err());
+        assert!(overwrite_in_place(&dir.join("absent.json"), b"x").is_err());
+        assert_eq!(dir_entries(&dir), ["link.json", "summary.json"]);
         fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 use crate::case::Prepared;
 use crate::error::{Error, Result};
 use crate::geom::sub;
-use crate::output::{write_atomic, write_vtp, CsvHistory, Field, Frame, PvdSeries};
+use crate::output::{overwrite_in_place, write_atomic, write_vtp, CsvHistory, Field, Frame, PvdSeries};
 use crate::simulation::{Energy, Simulation};
 
 pub struct RunOptions {
@@ -278,6 +278,10 @@ fn clear_previous_run(out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Bytes a running summary.json is padded to with trailing spaces (still valid JSON), so that the
+/// final summary finds that much room even when the disk has filled up during the run.
+const SUMMARY_RESERVE: usize = 16 * 1024;
+
 /// A progress line for logs: when stderr is not a terminal the bar is hidden, so a plain line
 /// every `PROGRESS_EVERY` seconds says where the run is.
 const PROGRESS_EVERY: f64 = 10.0;
@@ -287,6 +291,11 @@ const PROGRESS_EVERY: f64 = 10.0;
 pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
     let out = &opts.out_dir;
     let vtk_dir = out.join("vtk");
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    // A link named vtk would carry the frames out of `out`: it is replaced by a folder.
+    if std::fs::symlink_metadata(&vtk_dir).is_ok_and(|m| m.file_type().is_symlink()) {
+        std::fs::remove_file(&vtk_dir).map_err(|e| io(&vtk_dir, e))?;
+    }
     std::fs::create_dir_all(&vtk_dir).map_err(|e| io(&vtk_dir, e))?;
     clear_previous_run(out)?;
     let hash = format!("{:x}", Sha256::digest(opts.case_text.as_bytes()));
@@ -355,7 +364,14 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     };
     let write_summary = |v: &serde_json::Value| {
         let path = out.join("summary.json");
-        write_atomic(&path, serde_json::to_string_pretty(v).expect("json").as_bytes()).map_err(|e| io(&path, e))
+        let mut text = serde_json::to_string_pretty(v).expect("json");
+        text.push('\n');
+        if v["status"] == "running" {
+            let pad = SUMMARY_RESERVE.saturating_sub(text.len());
+            text.extend(std::iter::repeat_n(' ', pad));
+        }
+        // No room for a new file (a full disk): the final summary goes over the reserved one.
+        write_atomic(&path, text.as_bytes()).or_else(|e| overwrite_in_place(&path, text.as_bytes()).map_err(|_| e)).map_err(|e| io(&path, e))
     };
 
     // A frame of the initial state.
@@ -369,28 +385,30 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
         *frame += 1;
         Ok(())
     };
-    frame_out(&p.sim, &mut frame)?;
-    hist.after_step(p, 0, origin, out)?;
-
     // A summary from the start: a run killed in its first stage still says what it was.
     write_summary(&summary(p, &stage_reports, "running", None, frame, &[]))?;
+    if let Err(e) = frame_out(&p.sim, &mut frame).and_then(|()| hist.after_step(p, 0, origin, out)) {
+        status = "failed".into();
+        failure = Some(e);
+    }
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let mut last_line = 0.0;
     let mut warnings: Vec<String> = Vec::new();
     'stages: for (k, stage) in p.stages.clone().iter().enumerate() {
+        if failure.is_some() {
+            break;
+        }
         let (stage_started, stage_first_step) = (Instant::now(), p.sim.step);
         p.enter_stage(stage);
         bar.set_prefix(stage.name.clone());
         let mut equilibrium = stage.until_unbalanced.map(|_| false);
         for s in 1..=stage.steps {
-            if let Err(e) = p.sim.step() {
+            // An unstable step or a failed write (a full disk) ends the run; summary.json says why.
+            let stepped = p.sim.step().and_then(|()| hist.after_step(p, k, origin, out));
+            if let Err(e) = stepped.and_then(|()| if p.sim.step % p.frame_every == 0 { frame_out(&p.sim, &mut frame) } else { Ok(()) }) {
                 status = "failed".into();
                 failure = Some(e);
                 break 'stages;
-            }
-            hist.after_step(p, k, origin, out)?;
-            if p.sim.step % p.frame_every == 0 {
-                frame_out(&p.sim, &mut frame)?;
             }
             if let Some(target) = stage.until_unbalanced {
                 if s % 64 == 0 && p.sim.unbalanced_ratio() < target {
@@ -439,20 +457,30 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             "equilibrium": equilibrium.map(|r| if r { "reached" } else { "not reached" }),
             "wall_time_s": stage_started.elapsed().as_secs_f64(), "energy": energy_json(&p.sim.energy()),
         }));
-        write_summary(&summary(p, &stage_reports, "running", None, frame, &warnings))?;
+        if let Err(e) = write_summary(&summary(p, &stage_reports, "running", None, frame, &warnings)) {
+            status = "failed".into();
+            failure = Some(e);
+            break;
+        }
     }
     bar.finish_and_clear();
-    hist.close()?;
-    if p.sim.step % p.frame_every != 0 || failure.is_some() {
-        frame_out(&p.sim, &mut frame)?;
+    // The last rows, frame and final states, as far as they can be written after a failure too;
+    // the first error is the one reported.
+    let last_frame = p.sim.step % p.frame_every != 0 || failure.is_some();
+    let finished = hist
+        .close()
+        .and_then(|()| if last_frame { frame_out(&p.sim, &mut frame) } else { Ok(()) })
+        .and_then(|()| write_final_state(&p.sim, &out.join("elements_final.csv")))
+        .and_then(|()| write_links(&p.sim, &out.join("links_final.csv")));
+    if let (Err(e), None) = (finished, &failure) {
+        status = "failed".into();
+        failure = Some(e);
     }
-    write_final_state(&p.sim, &out.join("elements_final.csv"))?;
-    write_links(&p.sim, &out.join("links_final.csv"))?;
     let message = failure.as_ref().map(|e| e.to_string());
     let value = summary(p, &stage_reports, &status, message, frame, &warnings);
-    write_summary(&value)?;
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(value),
+    let written = write_summary(&value);
+    match (failure, written) {
+        (Some(e), _) | (None, Err(e)) => Err(e),
+        (None, Ok(())) => Ok(value),
     }
 }
