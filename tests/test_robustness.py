@@ -471,6 +471,79 @@ def test_elements_flung_to_infinity_are_an_error_not_a_panic(tmp_path):
     assert problem(status, stderr) is None, stderr[-300:]
 
 
+# --- the Python API: wrong types, shapes and threads are exdem errors; Ctrl-C stops `step` -------
+
+
+@pytest.mark.parametrize("call,expected", [
+    (lambda s: s.step(1.5), "steps = 1.5: must be a whole number of steps"),
+    (lambda s: s.step("10"), "steps = '10': must be a whole number of steps"),
+    (lambda s: s.step(True), "steps = True"),
+    (lambda s: s.step(2**64), "steps = 18446744073709551616: must be >= 0 and < 2^64"),
+    (lambda s: setattr(s, "position", np.zeros(s.n)), "position shape = (57,): must be (57, 2)"),
+    (lambda s: setattr(s, "velocity", np.zeros((s.n, 2, 1))), "velocity shape = (57, 2, 1): must be (57, 2)"),
+    (lambda s: setattr(s, "velocity", np.zeros((s.n, 2), complex)), "velocity dtype = complex128: must hold real numbers"),
+    (lambda s: setattr(s, "velocity", [["a", "b"]] * s.n), "velocity dtype = <U1"),
+    (lambda s: setattr(s, "velocity", [[1.0], [1.0, 2.0]]), "velocity = list: not an array of numbers"),
+    (lambda s: setattr(s, "angular_velocity", np.zeros((s.n, 1))), "angular_velocity shape = (57, 1): must be (57,)"),
+    (lambda s: setattr(s, "dt", "1e-4"), "dt = '1e-4': must be a real number"),
+    (lambda s: s.set_damping(1j), "mass_proportional = 1j: must be a real number"),
+])  # fmt: skip
+def test_api_values_of_the_wrong_type_or_shape_are_input_errors_not_coerced(call, expected):
+    import exdem
+    from conftest import small_case
+
+    sim = exdem.Simulation(small_case())
+    before = sim.position
+    _one_line_input_error(lambda: call(sim), expected)
+    assert sim.step_count == 0 and np.array_equal(sim.position, before)
+
+
+def test_a_simulation_used_from_another_thread_is_an_input_error_not_a_panic():
+    import threading
+
+    import exdem
+    from conftest import small_case
+
+    sim = exdem.Simulation(small_case())
+    caught = []
+
+    def other():
+        for call in (lambda: sim.step(1), lambda: sim.position, lambda: sim.energy()):
+            try:
+                call()
+            except BaseException as e:  # a PanicException is a BaseException
+                caught.append(e)
+
+    worker = threading.Thread(target=other)
+    worker.start()
+    worker.join()
+    assert [type(e) for e in caught] == [exdem.InputError] * 3, caught
+    assert all("used only from the thread that created it" in str(e) and "\n" not in str(e) for e in caught)
+    sim.step(1)  # still whole in its own thread
+    assert sim.step_count == 1
+
+
+def test_ctrl_c_stops_a_long_step_after_a_whole_step():
+    import signal
+    import threading
+
+    import exdem
+    from conftest import small_case
+
+    sim = exdem.Simulation(small_case(model={"gravity": [0.0, 0.0]}))  # at rest for ever
+    # Minutes of stepping on any machine (60 µs a step here): only the interrupt ends it early.
+    steps = 10**7
+    timer = threading.Timer(0.2, signal.raise_signal, (signal.SIGINT,))
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        sim.step(steps)
+    timer.join()
+    assert 0 < sim.step_count < steps
+    assert np.isfinite(sim.position).all() and sim.time == pytest.approx(sim.step_count * sim.dt)
+    sim.step(1)  # consistent: it goes on from there
+    assert sim.step_count > 1
+
+
 def test_the_emitter_round_trips_the_examples():
     for case in CASES:
         doc = tomllib.loads((ROOT / "examples" / case / "case.toml").read_text())

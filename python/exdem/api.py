@@ -27,7 +27,9 @@ per metre of model depth.
 
 from __future__ import annotations
 
+import numbers
 import os
+import threading
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -99,6 +101,32 @@ def verify(ids: Iterable[str] = ()) -> list[dict]:
     return results
 
 
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
+def _real(name: str, value) -> float:
+    """A real number (int or float, not bool, complex or text), or a one-line InputError."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise _core.InputError(f"{name} = {_short(value)}: must be a real number")
+    return float(value)
+
+
+def _real_array(name: str, value, shape: tuple) -> np.ndarray:
+    """``value`` as a contiguous float64 array of ``shape``, or a one-line InputError: complex,
+    boolean, text or mis-shaped input is refused, never cast."""
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError) as e:  # ragged nesting
+        raise _core.InputError(f"{name} = {type(value).__name__}: not an array of numbers ({e})") from None
+    if a.dtype.kind not in "iuf":
+        raise _core.InputError(f"{name} dtype = {a.dtype}: must hold real numbers (int or float)")
+    if a.shape != shape:
+        raise _core.InputError(f"{name} shape = {a.shape}: must be {shape}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
 class Simulation:
     """A model built from a case, stepped from Python.
 
@@ -113,12 +141,26 @@ class Simulation:
 
     def __init__(self, case: str | Path | Mapping[str, Any]):
         text, fmt = load_case(case)
-        self._sim = _core.Simulation(text, format=fmt)
+        self._core_sim = _core.Simulation(text, format=fmt)
+        self._thread = threading.get_ident()
+
+    @property
+    def _sim(self):
+        # The engine's object may be touched only by the thread that made it (it would panic).
+        if threading.get_ident() != self._thread:
+            raise _core.InputError(
+                f"Simulation thread = {threading.get_ident()}: a Simulation is used only from the thread that created it "
+                f"({self._thread}); create one Simulation in each thread"
+            )
+        return self._core_sim
 
     def step(self, steps: int = 1) -> None:
-        """Advance ``steps`` time steps. Raises :class:`exdem.UnstableError` if the run blows up."""
-        if int(steps) < 0:
-            raise _core.InputError(f"steps = {steps}: must be >= 0")
+        """Advance ``steps`` time steps. Raises :class:`exdem.UnstableError` if the run blows up.
+        Ctrl-C stops it after a whole step (KeyboardInterrupt; the state stays consistent)."""
+        if isinstance(steps, bool) or not isinstance(steps, numbers.Integral):
+            raise _core.InputError(f"steps = {_short(steps)}: must be a whole number of steps (an int)")
+        if not 0 <= steps < 2**64:
+            raise _core.InputError(f"steps = {steps}: must be >= 0 and < 2^64")
         self._sim.step(int(steps))
 
     def use_stage(self, name: str) -> int:
@@ -131,7 +173,7 @@ class Simulation:
 
     def set_damping(self, mass_proportional: float = 0.0, local: float = 0.0) -> None:
         """Integrator damping: force −α m v (α in 1/s) and local non-viscous −κ |F| sign(v)."""
-        self._sim.set_damping(float(mass_proportional), float(local))
+        self._sim.set_damping(_real("mass_proportional", mass_proportional), _real("local", local))
 
     def energy(self) -> dict:
         """Energy terms (J per metre of depth): kinetic, gravity_potential, elastic,
@@ -172,7 +214,7 @@ class Simulation:
 
     @dt.setter
     def dt(self, value: float) -> None:
-        self._sim.dt = float(value)
+        self._sim.dt = _real("dt", value)
 
     @property
     def step_count(self) -> int:
@@ -194,7 +236,7 @@ class Simulation:
 
     @position.setter
     def position(self, value: np.ndarray) -> None:
-        self._sim.position = np.ascontiguousarray(value, dtype=np.float64)
+        self._sim.position = _real_array("position", value, (self.n, 2))
 
     @property
     def reference(self) -> np.ndarray:
@@ -213,7 +255,7 @@ class Simulation:
 
     @velocity.setter
     def velocity(self, value: np.ndarray) -> None:
-        self._sim.velocity = np.ascontiguousarray(value, dtype=np.float64)
+        self._sim.velocity = _real_array("velocity", value, (self.n, 2))
 
     @property
     def rotation(self) -> np.ndarray:
@@ -226,7 +268,7 @@ class Simulation:
 
     @angular_velocity.setter
     def angular_velocity(self, value: np.ndarray) -> None:
-        self._sim.angular_velocity = np.ascontiguousarray(value, dtype=np.float64)
+        self._sim.angular_velocity = _real_array("angular_velocity", value, (self.n,))
 
     @property
     def radius(self) -> np.ndarray:

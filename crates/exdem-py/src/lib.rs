@@ -134,6 +134,9 @@ fn verify<'py>(py: Python<'py>, ids: Vec<String>) -> PyResult<Vec<Bound<'py, PyD
     Ok(out)
 }
 
+/// How long `Simulation.step` runs between two looks at Python's signals (Ctrl-C).
+const SIGNAL_SLICE: std::time::Duration = std::time::Duration::from_millis(100);
+
 /// A model built from a case, stepped from Python, with its state as numpy arrays.
 #[pyclass(unsendable, module = "exdem._core")]
 struct Simulation {
@@ -175,11 +178,29 @@ impl Simulation {
         Ok(Simulation { p: prepare(text, format)? })
     }
 
-    /// Take `steps` time steps (GIL released).
+    /// Take `steps` time steps (GIL released). Steps go in slices of at most a tenth of a second,
+    /// with Python's signal handlers run between them: Ctrl-C raises KeyboardInterrupt after a
+    /// whole step, leaving the state consistent.
     #[pyo3(signature = (steps = 1))]
     fn step(&mut self, py: Python<'_>, steps: u64) -> PyResult<()> {
         let sim = &mut self.p.sim;
-        py.detach(|| sim.run(steps)).map_err(to_py)
+        let mut left = steps;
+        while left > 0 {
+            let done = py
+                .detach(|| {
+                    let started = std::time::Instant::now();
+                    let mut done = 0;
+                    while done < left && (done == 0 || started.elapsed() < SIGNAL_SLICE) {
+                        sim.step()?;
+                        done += 1;
+                    }
+                    Ok(done)
+                })
+                .map_err(to_py)?;
+            left -= done;
+            py.check_signals()?;
+        }
+        Ok(())
     }
 
     /// Apply a stage's damping, gravity (or its ramp), breakage and walls (by name) without running it; returns its step count.
