@@ -471,6 +471,33 @@ def test_elements_flung_to_infinity_are_an_error_not_a_panic(tmp_path):
     assert problem(status, stderr) is None, stderr[-300:]
 
 
+@pytest.mark.parametrize("change,expected", [
+    ({"material": [{"name": "rock", "E": 1e308, "nu": 0.25, "rho": 2000}]}, "material[rock].E = 1e308: outside the documented range [1e-6, 1e14] Pa"),
+    ({"material": [{"name": "rock", "E": 1e7, "nu": 0.25, "rho": 1e308}]}, "material[rock].rho = 1e308: outside the documented range [1e-6, 1e8] kg/m³"),
+    ({"output": {"frame_interval": 1e-320}}, "output.frame_interval = 1e-320: a subnormal number"),
+    ({"output": {"history_interval": 1e-320}}, "output.history_interval = 1e-320: a subnormal number"),
+    ({"sensor": [{"name": "far", "point": [0.2, 1e308]}]}, "sensor[far].point = [0.2, 1e308]: outside the model"),
+])  # fmt: skip
+def test_values_that_would_make_a_run_unstable_or_nan_at_once_are_refused_by_check(change, expected):
+    # Were: E = 1e308 "no spring bounds the step", ρ = 1e308 unstable at step 1 of check, a
+    # subnormal interval accepted, a sensor at z = 1e308 an all-NaN history.
+    import exdem
+    from conftest import small_case
+
+    _one_line_input_error(lambda: exdem.check(small_case(**change)), expected)
+
+
+def test_a_run_stops_at_the_first_non_finite_step_and_says_where(tmp_path):
+    import exdem
+    from conftest import small_case
+
+    with pytest.raises(exdem.UnstableError) as e:
+        exdem.run(small_case(model={"gravity": [0.0, -1e300]}), tmp_path, progress=False)
+    assert str(e.value).startswith("run unstable at step 1 (t = ") and "element 0: moved inf m" in str(e.value)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["steps"] == 1 and summary["message"] == str(e.value)
+
+
 # --- the Python API: wrong types, shapes and threads are exdem errors; Ctrl-C stops `step` -------
 
 

@@ -521,7 +521,7 @@ pub struct ElementSpringsSpec {
     pub skin: Option<f64>,
     /// Whether pairs joined by an intact link also feel contact: `include` (in parallel, the
     /// pore-spring model) or `skip` (the link's continuum law carries them until it breaks).
-    #[serde(default = "include_linked")]
+    #[serde(default = "skip_linked")]
     pub linked_pairs: LinkedPairs,
 }
 
@@ -532,13 +532,16 @@ pub enum LinkedPairs {
     Skip,
 }
 
-fn include_linked() -> LinkedPairs {
-    LinkedPairs::Include
+/// Linked pairs are left to their link by default: the calibration of the continuum laws (c1,
+/// c2 of the pore springs) does not account for element springs in parallel, which stiffen a
+/// member in compression only (DESIGN §3.2).
+fn skip_linked() -> LinkedPairs {
+    LinkedPairs::Skip
 }
 
 impl Default for ElementSpringsSpec {
     fn default() -> Self {
-        ElementSpringsSpec { enabled: true, kn: None, shear_ratio: shear_ratio(), skin: None, linked_pairs: LinkedPairs::Include }
+        ElementSpringsSpec { enabled: true, kn: None, shear_ratio: shear_ratio(), skin: None, linked_pairs: LinkedPairs::Skip }
     }
 }
 
@@ -875,6 +878,14 @@ pub struct Sensor {
 
 /// Inverse-distance weights (1/d²) of the three elements nearest to `p` at their reference
 /// positions; an element at the point itself takes all the weight.
+/// Lower and upper corners of the elements' discs at set-up, grown by the largest radius.
+fn model_extent(e: &crate::model::Elements) -> [[f64; 2]; 2] {
+    let grow = e.radius.iter().fold(0.0, |a: f64, &r| a.max(r));
+    e.reference.iter().zip(&e.radius).fold([[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]], |[lo, hi], (x, &r)| {
+        [[lo[0].min(x[0] - r - grow), lo[1].min(x[1] - r - grow)], [hi[0].max(x[0] + r + grow), hi[1].max(x[1] + r + grow)]]
+    })
+}
+
 fn point_weights(e: &crate::model::Elements, p: [f64; 2]) -> (Vec<u32>, Vec<f64>) {
     let d2 = |i: usize| (e.reference[i][0] - p[0]).powi(2) + (e.reference[i][1] - p[1]).powi(2);
     let mut order: Vec<u32> = (0..e.len() as u32).collect();
@@ -997,6 +1008,20 @@ fn positive(field: String, v: f64) -> Result<f64> {
     }
 }
 
+/// Documented range of every Young's modulus (Pa): far beyond any solid's, a stiffness makes
+/// ω_max = √(k/m) overflow or the step underflow, and the run is unstable from its first step.
+const MODULUS_RANGE: [f64; 2] = [1e-6, 1e14];
+/// Documented range of every density (kg/m³), for the same reason.
+const DENSITY_RANGE: [f64; 2] = [1e-6, 1e8];
+
+fn in_range(field: String, v: f64, [lo, hi]: [f64; 2], unit: &str) -> Result<()> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::input(field, v, format!("outside the documented range [{lo:e}, {hi:e}] {unit}")))
+    }
+}
+
 fn finite_all(field: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(k) => Err(Error::input(format!("{field}[{k}]"), values[k], "must be finite")),
@@ -1023,7 +1048,7 @@ fn check_name(field: String, name: &str, file_name: bool) -> Result<()> {
     } else {
         return Ok(());
     };
-    Err(Error::input(field, format!("{name:?}"), rule))
+    Err(Error::input(field, format!("\"{}\"", crate::error::escape_controls(name)), rule))
 }
 
 impl CaseFile {
@@ -1504,7 +1529,11 @@ impl CaseFile {
                 if m.compressive_strength.is_none() && m.crushing_energy.is_some() {
                     return Err(Error::input(format!("material[{}].crushing_energy", m.name), m.crushing_energy.unwrap_or_default(), "crushing needs compressive_strength (f_c)"));
                 }
-                mat.validate(&format!("material[{}]", m.name)).map(|_| mat)
+                let at = format!("material[{}]", m.name);
+                mat.validate(&at)?;
+                in_range(format!("{at}.E"), m.e, MODULUS_RANGE, "Pa")?;
+                in_range(format!("{at}.rho"), m.rho, DENSITY_RANGE, "kg/m³")?;
+                Ok(mat)
             })
             .collect::<Result<_>>()?;
         let material_names: Vec<&str> = self.material.iter().map(|m| m.name.as_str()).collect();
@@ -1718,6 +1747,7 @@ impl CaseFile {
             (Some(r), false) => {
                 let steel = BarSteel { youngs_modulus: r.e, yield_stress: r.yield_stress, hardening: r.hardening, rupture_strain: r.rupture_strain };
                 steel.validate().map_err(|m| keyed_error("laws.reinforcement", "E", &m))?;
+                in_range("laws.reinforcement.E".into(), r.e, MODULUS_RANGE, "Pa")?;
                 laws.push(Box::new(Reinforcement::new(&model, steel, bars)));
             }
             (None, false) => return Err(Error::input("laws.reinforcement", "(missing)", "members with bar_area need the bars' steel in [laws.reinforcement]")),
@@ -1727,8 +1757,9 @@ impl CaseFile {
         if let Some((law, bars)) = embedded {
             let steel = BarSteel { youngs_modulus: law.e, yield_stress: law.yield_stress, hardening: law.hardening, rupture_strain: law.rupture_strain };
             steel.validate().map_err(|m| keyed_error("laws.bars", "E", &m))?;
+            in_range("laws.bars.E".into(), law.e, MODULUS_RANGE, "Pa")?;
             positive("laws.bars.gauge_length".into(), law.gauge_length)?;
-            positive("laws.bars.density".into(), law.density)?;
+            in_range("laws.bars.density".into(), positive("laws.bars.density".into(), law.density)?, DENSITY_RANGE, "kg/m³")?;
             // The bond of the concrete the first bar sits in: its f_c gives the Model Code defaults.
             let host = bars.first().map(|b| b.hosts[0].0[0] as usize).unwrap_or(0);
             let bond = bond_law(&law.bond, model.material_of(host).crushing.map(|c| c.strength))?;
@@ -1950,6 +1981,12 @@ impl CaseFile {
                 }
                 (None, Some(p)) => {
                     finite_all(&format!("{at}.point"), &p)?;
+                    // Far from every element the inverse-distance weights are 0/0: an all-NaN history.
+                    let [lo, hi] = model_extent(&sim.model.elements);
+                    if !(lo[0] <= p[0] && p[0] <= hi[0] && lo[1] <= p[1] && p[1] <= hi[1]) {
+                        let extent = format!("[{:.4}, {:.4}] × [{:.4}, {:.4}] m", lo[0], hi[0], lo[1], hi[1]);
+                        return Err(Error::input(format!("{at}.point"), format!("{p:?}"), format!("outside the model: the point must lie in {extent} (the elements' extent, one largest radius around it)")));
+                    }
                     point_weights(&sim.model.elements, p)
                 }
                 _ => return Err(Error::input(format!("{at}.group"), "(missing)", "give exactly one of group or point")),
@@ -1971,7 +2008,9 @@ impl CaseFile {
         let total_steps: u64 = stages.iter().map(|s| s.steps).sum();
         let every = |interval: Option<f64>, field: &str, default_count: u64| -> Result<u64> {
             match interval {
-                Some(t) => Ok(((positive(field.into(), t)? / sim.dt).round() as u64).max(1)),
+                // A subnormal interval is no time at all (and 1/t overflows); below dt it means every step.
+            Some(t) if t > 0.0 && t < f64::MIN_POSITIVE => Err(Error::input(field, t, "a subnormal number: give an interval of at least dt (one row or frame a step)")),
+            Some(t) => Ok(((positive(field.into(), t)? / sim.dt).round() as u64).max(1)),
                 None => Ok((total_steps / default_count).max(1)),
             }
         };
@@ -2097,7 +2136,30 @@ duration = 0.01
         assert!(error_of(&GOOD.replace("name = \"block\"", "name = \"a/b\"")).starts_with("region[0].name"));
         let material = GOOD.replace("name = \"sand\"", "name = \"C30/37\"").replace("material = \"sand\"", "material = \"C30/37\"");
         CaseFile::from_toml(&material).unwrap().prepare().unwrap();
-        assert!(error_of(&GOOD.replace("name = \"settle\"", "name = \"a\\tb\"")).starts_with("stage[0].name = \"a\\tb\": must not contain NUL"));
+        assert!(error_of(&GOOD.replace("name = \"settle\"", "name = \"a\\u0085b\"")).starts_with("stage[0].name = \"a\\x85b\": must not contain NUL"));
+    }
+
+    #[test]
+    fn moduli_densities_intervals_and_sensor_points_outside_their_ranges_are_refused() {
+        for (from, to, expected) in [
+            ("E = 1e7", "E = 1e308", "material[sand].E = 1e308: outside the documented range [1e-6, 1e14] Pa"),
+            ("E = 1e7", "E = 1e-300", "material[sand].E = 1e-300: outside"),
+            ("rho = 2000", "rho = 1e308", "material[sand].rho = 1e308: outside the documented range [1e-6, 1e8] kg/m³"),
+            ("rho = 2000", "rho = 1e-300", "material[sand].rho = 1e-300: outside"),
+            ("[[stage]]", "[output]\nframe_interval = 1e-320\n[[stage]]", "output.frame_interval = 1e-320: a subnormal number"),
+            ("[[stage]]", "[output]\nhistory_interval = 5e-324\n[[stage]]", "output.history_interval = 5e-324: a subnormal number"),
+            ("[[stage]]", "[[sensor]]\nname = \"far\"\npoint = [0.5, 1e308]\n[[stage]]", "sensor[far].point = [0.5, 1e308]: outside the model: the point must lie in [-0.0500, 1.0500] × [-0.0500, 0.4964] m"),
+            ("[[stage]]", "[[sensor]]\nname = \"far\"\npoint = [1.2, 0.2]\n[[stage]]", "sensor[far].point = [1.2, 0.2]: outside the model"),
+        ] {
+            let msg = error_of(&GOOD.replace(from, to));
+            assert!(msg.starts_with(expected), "{msg}");
+        }
+        for (from, to) in [("E = 1e7", "E = 1e14"), ("rho = 2000", "rho = 1e-6"), ("[[stage]]", "[[sensor]]\nname = \"edge\"\npoint = [1.04, 0.49]\n[[stage]]")] {
+            CaseFile::from_toml(&GOOD.replace(from, to)).unwrap().prepare().unwrap();
+        }
+        // Below dt an interval is one row a step, as before.
+        let p = CaseFile::from_toml(&GOOD.replace("[[stage]]", "[output]\nhistory_interval = 1e-9\n[[stage]]")).unwrap().prepare().unwrap();
+        assert_eq!(p.history_every, 1);
     }
 
     #[test]

@@ -26,11 +26,30 @@ fn short_value(text: String) -> String {
             return format!("{x:e}");
         }
     }
-    let escaped: String = text.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect();
+    let escaped = escape_controls(&text);
     match escaped.char_indices().nth(120) {
         Some((cut, _)) => format!("{}…", &escaped[..cut]),
         None => escaped,
     }
+}
+
+/// `text` with its control and line-separator characters written as Python writes them in a
+/// repr (`\n`, `\t`, `\r`, `\x85`, `\u2028`), as `exdem` escapes the rest of a message: one line.
+pub fn escape_controls(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            '\r' => out.push_str("\\r"),
+            c if c.is_control() || matches!(c, '\u{2028}' | '\u{2029}') => match u32::from(c) {
+                code @ 0..=0xff => out.push_str(&format!("\\x{code:02x}")),
+                code => out.push_str(&format!("\\u{code:04x}")),
+            },
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 impl fmt::Display for Error {
@@ -56,3 +75,14 @@ impl From<std::io::Error> for Error {
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn values_are_shown_on_one_line_and_short() {
+        let shown = super::Error::input("name", "a\nb\u{0}c\u{85}d\u{2028}e\t", "rule").to_string();
+        assert_eq!(shown, "name = a\\nb\\x00c\\x85d\\u2028e\\t: rule");
+        assert_eq!(super::Error::input("x", 1e308, "rule").to_string(), "x = 1e308: rule");
+        assert!(super::Error::input("x", "y".repeat(500), "rule").to_string().ends_with("y…: rule"));
+    }
+}
