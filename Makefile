@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.deps-installed
 OUT ?= results
 
-.PHONY: demo test build verify docs clean
+.PHONY: demo test build verify docs clean fuzz
 
 $(STAMP): requirements-dev.txt
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,16 @@ test: build
 	# Two test processes on the two cores, each engine single-threaded (the parallel paths are
 	# exercised by cargo test and by the thread-count tests, which set their own threads).
 	RAYON_NUM_THREADS=1 $(PY) -m pytest -q -n 2 tests
+
+# A longer fuzzing campaign than `make test` runs (issue 13): FUZZ_COUNT mutations of each example
+# case file through `exdem check` (files and outcomes kept in $(OUT)/fuzz), then FUZZ_EXAMPLES new
+# Hypothesis case dicts through exdem.check. About 45 minutes on this 2-core machine at the
+# defaults; a failure is listed with the mutation or the shrunk case that reproduces it.
+FUZZ_COUNT ?= 1000
+FUZZ_EXAMPLES ?= 20000
+fuzz: build
+	RAYON_NUM_THREADS=1 $(PY) tests/test_robustness.py $(OUT)/fuzz $(FUZZ_COUNT)
+	RAYON_NUM_THREADS=1 EXDEM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/test_robustness.py -k any_case_dict
 
 verify: build
 	$(VENV)/bin/exdem verify

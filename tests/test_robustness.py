@@ -19,6 +19,10 @@ is ended, the file it was on is the failure, and a new worker takes the rest. St
 (file descriptors 1 and 2, so a Rust panic message is caught too) go to one file per mutation. A
 sample of the mutations also runs through the installed ``exdem`` command itself, which must
 give the same status and stderr.
+
+Beside it, a Hypothesis property over case dicts (``exdem.check`` gives a summary or a one-line
+InputError/UnstableError, never another exception or a warning): 200 fixed examples here, more
+and new ones in ``make fuzz``, which also runs this fuzzer longer.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ import sys
 import tempfile
 import tomllib
 import warnings
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -498,6 +503,79 @@ def test_a_run_stops_at_the_first_non_finite_step_and_says_where(tmp_path):
     assert summary["status"] == "failed" and summary["steps"] == 1 and summary["message"] == str(e.value)
 
 
+# --- property-based: Hypothesis over case dicts ---------------------------------------------
+
+# `make test` runs a fixed (derandomized) set of FUZZ_EXAMPLES cases, so its verdict is the same on
+# every run; `make fuzz` sets EXDEM_FUZZ_EXAMPLES higher and draws new cases each time.
+FUZZ_EXAMPLES = int(os.environ.get("EXDEM_FUZZ_EXAMPLES", "200"))
+
+
+def _case_values():
+    from hypothesis import strategies as st
+
+    scalars = st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True),
+        st.sampled_from([0.0, -1.0, 1e308, -1e308, 5e-324, 1e-320, 2.0**64, 1e9, 1e-9]),
+        st.integers(min_value=-(2**70), max_value=2**70),
+        st.text(max_size=12),
+        st.sampled_from(["../x", "a/b", "a\\b", "..", "a\x00b", "a\nb", "s" * 101, "hexagonal", "fixed", "rock", "top"]),
+        st.booleans(),
+        st.none(),
+    )
+    return st.recursive(scalars, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=3), max_leaves=8)
+
+
+def _case_paths(node, prefix=()):
+    """Every (path, value) of a case dict: the places a property test may replace."""
+    yield prefix, node
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for k, v in items:
+        yield from _case_paths(v, (*prefix, k))
+
+
+def _replaced(doc, path, value):
+    doc = copy.deepcopy(doc)
+    if not path:
+        return value
+    node = doc
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = value
+    return doc
+
+
+def test_check_of_any_case_dict_is_a_summary_or_a_one_line_exdem_error():
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    import exdem
+    from conftest import small_case
+
+    base = small_case(stage=[{"name": "settle", "steps": 10}])
+    paths = [p for p, _ in _case_paths(base) if p]  # a case always a dict (a string is a path)
+
+    @settings(max_examples=FUZZ_EXAMPLES, deadline=None, database=None, derandomize="EXDEM_FUZZ_EXAMPLES" not in os.environ,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])  # fmt: skip
+    @given(st.lists(st.tuples(st.sampled_from(paths), _case_values()), min_size=1, max_size=3))
+    def one_case(changes):
+        case = base
+        for path, value in changes:
+            try:
+                case = _replaced(case, path, value)
+            except (KeyError, IndexError, TypeError):  # an earlier change removed that place
+                pass
+        try:
+            summary = exdem.check(case)
+        except (exdem.InputError, exdem.UnstableError) as e:
+            assert str(e) and "\n" not in str(e) and len(str(e)) <= 1000, repr(str(e))
+        else:
+            assert summary["elements"] > 0 and summary["dt"] > 0
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a numpy warning is a failure too
+        one_case()
+
+
 # --- the Python API: wrong types, shapes and threads are exdem errors; Ctrl-C stops `step` -------
 
 
@@ -599,4 +677,6 @@ if __name__ == "__main__":
     failures, outcomes = fuzz(write_mutations(folder, count=count))
     for case, label, p in failures:
         print(f"{case}: {label}: {p}")
-    print(f"{len(outcomes)} mutations, {len(failures)} failures; files in {folder}")
+    by_status = sorted(Counter(status for status, _ in outcomes.values()).items())
+    print(f"{len(outcomes)} mutations, {len(failures)} failures; by exit status: {dict(by_status)}; files in {folder}")
+    sys.exit(1 if failures else 0)
