@@ -126,3 +126,19 @@ def test_a_running_summary_reserves_room_for_the_final_one(tmp_path):
     proc.send_signal(signal.SIGINT)
     proc.communicate()
     assert json.loads(text)["status"] == "running" and len(text) >= 16 * 1024
+
+
+def test_ctrl_c_stops_a_run_of_stages_shorter_than_the_old_polling_interval(tmp_path):
+    # Was: a run looked for an interrupt every 256 steps of a stage, so 200-step stages ran on to the end.
+    stages = [{"name": f"s{k}", "steps": 200} for k in range(500)]
+    path = tmp_path / "case.toml"
+    path.write_text(emit(small_case(model={"gravity": [0.0, 0.0]}, stage=stages, output={"history_interval": 1e-3, "vtk": False})))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(EXDEM), "run", str(path), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    while proc.poll() is None and not ((out / "energy.csv").exists() and (out / "energy.csv").stat().st_size > 2000):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate()
+    assert proc.returncode == 4, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 500 * 200

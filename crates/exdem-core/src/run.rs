@@ -282,6 +282,9 @@ fn clear_previous_run(out: &Path) -> Result<()> {
 /// final summary finds that much room even when the disk has filled up during the run.
 const SUMMARY_RESERVE: usize = 16 * 1024;
 
+/// How often a run asks whether it was interrupted (Ctrl-C, SIGTERM).
+const INTERRUPT_POLL: std::time::Duration = std::time::Duration::from_millis(100);
+
 /// A progress line for logs: when stderr is not a terminal the bar is hidden, so a plain line
 /// every `PROGRESS_EVERY` seconds says where the run is.
 const PROGRESS_EVERY: f64 = 10.0;
@@ -393,6 +396,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     }
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let mut last_line = 0.0;
+    let mut last_poll = Instant::now();
     let mut warnings: Vec<String> = Vec::new();
     'stages: for (k, stage) in p.stages.clone().iter().enumerate() {
         if failure.is_some() {
@@ -436,6 +440,11 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
                         elapsed * (1.0 - done) / done.max(1e-9)
                     );
                 }
+            }
+            // By the clock, not every so many steps: a stage shorter than that, or a large model's
+            // slow steps, would leave Ctrl-C (and SIGTERM) unanswered.
+            if last_poll.elapsed() >= INTERRUPT_POLL {
+                last_poll = Instant::now();
                 if interrupted() {
                     status = "interrupted".into();
                     failure = Some(Error::Io(format!("interrupted at step {} (t = {:.6e} s); results so far are in {}", p.sim.step, p.sim.time, out.display())));
