@@ -20,9 +20,11 @@ is ended, the file it was on is the failure, and a new worker takes the rest. St
 sample of the mutations also runs through the installed ``exdem`` command itself, which must
 give the same status and stderr.
 
-Beside it, a Hypothesis property over case dicts (``exdem.check`` gives a summary or a one-line
-InputError/UnstableError, never another exception or a warning): 200 fixed examples here, more
-and new ones in ``make fuzz``, which also runs this fuzzer longer.
+Beside it, Hypothesis properties over case dicts (``exdem.check`` gives a summary or a one-line
+InputError/UnstableError) and over record files with motion specs (K-NET, .AT2, CSV, each edited
+line by line, through the case's motion resolution: a motion or a one-line InputError), never
+another exception or a warning: 200 fixed examples each here, more and new ones in ``make fuzz``,
+which also runs this fuzzer longer.
 """
 
 from __future__ import annotations
@@ -574,6 +576,51 @@ def test_check_of_any_case_dict_is_a_summary_or_a_one_line_exdem_error():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a numpy warning is a failure too
         one_case()
+
+
+def test_any_record_file_and_motion_spec_resolve_or_give_a_one_line_input_error(tmp_path):
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from exdem import InputError, motion
+    from exdem.case import resolve_motions
+
+    t = np.arange(200) * 0.01
+    record = motion.Motion(dt=0.01, acceleration=np.sin(2 * np.pi * 3.0 * t) * np.hanning(t.size))
+    motion.write_knet(tmp_path / "base.EW", np.round(np.sin(np.arange(200) / 5.0) * 1e4).astype(int), fs=100.0)
+    motion.write_at2(tmp_path / "base.AT2", record)
+    motion.write_csv(tmp_path / "base.csv", record, unit="m/s2")
+    bases = {suffix: (tmp_path / f"base{suffix}").read_bytes().split(b"\n") for suffix in (".EW", ".AT2", ".csv")}
+    numbers = st.one_of(st.floats(), st.integers(min_value=-(2**70), max_value=2**70)).map(lambda x: str(x).encode())
+    junk = st.one_of(numbers, st.binary(max_size=12), st.sampled_from([b"", b"1e308", b"5e-324", b"nan", b"-inf", b"0", b"0,0", b"1e-320 1e-320"]))
+    options = st.fixed_dictionaries({}, optional={
+        "pga": st.sampled_from(["0.3g", 0.0, -1.0, 1e308, 5e-324, "abc", 3]),
+        "baseline": st.sampled_from(["none", "linear", "polynomial", "bogus"]),
+        "bandpass": st.sampled_from([[0.1, 25.0], [0, 0], [10.0, 1.0], [0.0, 1e308]]),
+        "start": st.sampled_from([0.0, 1.0, 1e308, -1.0]),
+        "duration": st.sampled_from([0.5, 1e-320, 1e308, 0.0]),
+        "scale": st.sampled_from([2.0, 0.0, 1e308, float("nan")]),
+        "delay": st.sampled_from([0.1, -1.0, 1e308]),
+    })  # fmt: skip
+
+    @settings(max_examples=FUZZ_EXAMPLES, deadline=None, database=None, derandomize="EXDEM_FUZZ_EXAMPLES" not in os.environ,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])  # fmt: skip
+    @given(st.sampled_from(sorted(bases)), st.lists(st.tuples(st.integers(0, 40), junk), max_size=3), st.integers(0, 60), options)
+    def one_record(suffix, edits, cut, spec):
+        lines = list(bases[suffix])
+        for at, text in edits:
+            lines[at % len(lines)] = text
+        (tmp_path / f"rec{suffix}").write_bytes(b"\n".join(lines[: len(lines) - cut]))
+        spec = {"file": f"rec{suffix}", **({"unit": "m/s2"} if suffix == ".csv" else {}), **spec}
+        case = {"bc": [{"group": "block", "kind": "acceleration", "dofs": ["x"], "motion": spec}]}
+        try:
+            resolve_motions(case, tmp_path)
+        except InputError as e:
+            assert str(e) and "\n" not in str(e) and len(str(e)) <= 1000, repr(str(e))
+
+    with warnings.catch_warnings(), np.errstate(all="raise"):
+        warnings.simplefilter("error")  # a numpy or scipy warning is a failure too
+        one_record()
 
 
 # --- the Python API: wrong types, shapes and threads are exdem errors; Ctrl-C stops `step` -------
