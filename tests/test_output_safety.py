@@ -142,3 +142,13 @@ def test_ctrl_c_stops_a_run_of_stages_shorter_than_the_old_polling_interval(tmp_
     assert proc.returncode == 4, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and 0 < summary["steps"] < 500 * 200
+
+
+def test_a_history_that_cannot_be_created_leaves_a_failed_summary(tmp_path):
+    out = tmp_path / "out"
+    (out / "sensor_top.csv").mkdir(parents=True)  # a folder where the sensor's history goes
+    with pytest.raises(OSError) as e:
+        exdem.run(small_case(), out, progress=False)
+    assert "sensor_top.csv" in str(e.value) and "is a directory" in str(e.value)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["message"] == str(e.value) and summary["steps"] == 0

@@ -213,6 +213,21 @@ impl Histories {
     }
 }
 
+/// The energy history and one per sensor, created afresh in `out`.
+fn open_histories(p: &Prepared, out: &Path) -> Result<Histories> {
+    let path = out.join("energy.csv");
+    let energy = CsvHistory::create(&path, &ENERGY_COLUMNS).map_err(|e| io(&path, e))?;
+    // Sensors record the motion and every per-element field the laws provide (strain, stress, …).
+    let field_names: Vec<String> = p.sim.element_fields().into_iter().map(|(n, _)| n).collect();
+    let columns: Vec<&str> = SENSOR_COLUMNS.iter().copied().chain(field_names.iter().map(|n| n.as_str())).collect();
+    let mut sensors = Vec::new();
+    for s in &p.sensors {
+        let path = out.join(format!("sensor_{}.csv", s.name));
+        sensors.push((CsvHistory::create(&path, &columns).map_err(|e| io(&path, e))?, path));
+    }
+    Ok(Histories::new(energy, sensors, p.history_every))
+}
+
 fn energy_json(e: &Energy) -> serde_json::Value {
     json!({
         "kinetic": e.kinetic, "gravity_potential": e.gravity_potential, "elastic": e.elastic,
@@ -303,16 +318,6 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     clear_previous_run(out)?;
     let hash = format!("{:x}", Sha256::digest(opts.case_text.as_bytes()));
     let mut pvd = PvdSeries::new(&out.join("elements.pvd"));
-    let energy = CsvHistory::create(&out.join("energy.csv"), &ENERGY_COLUMNS).map_err(|e| io(&out.join("energy.csv"), e))?;
-    let mut sensors = Vec::new();
-    // Sensors record the motion and every per-element field the laws provide (strain, stress, …).
-    let field_names: Vec<String> = p.sim.element_fields().into_iter().map(|(n, _)| n).collect();
-    let columns: Vec<&str> = SENSOR_COLUMNS.iter().copied().chain(field_names.iter().map(|n| n.as_str())).collect();
-    for s in &p.sensors {
-        let path = out.join(format!("sensor_{}.csv", s.name));
-        sensors.push((CsvHistory::create(&path, &columns).map_err(|e| io(&path, e))?, path));
-    }
-    let mut hist = Histories::new(energy, sensors, p.history_every);
     let total: u64 = p.stages.iter().map(|s| s.steps).sum();
     // The bar appears only once a run has taken a couple of seconds: short runs stay quiet.
     let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
@@ -388,8 +393,17 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
         *frame += 1;
         Ok(())
     };
-    // A summary from the start: a run killed in its first stage still says what it was.
+    // A summary from the start: a run killed in its first stage still says what it was, and one
+    // whose histories cannot be created says why.
     write_summary(&summary(p, &stage_reports, "running", None, frame, &[]))?;
+    let mut hist = match open_histories(p, out) {
+        Ok(hist) => hist,
+        Err(e) => {
+            // The error reported is this one, whether or not the summary can say it too.
+            let _ = write_summary(&summary(p, &stage_reports, "failed", Some(e.to_string()), frame, &[]));
+            return Err(e);
+        }
+    };
     if let Err(e) = frame_out(&p.sim, &mut frame).and_then(|()| hist.after_step(p, 0, origin, out)) {
         status = "failed".into();
         failure = Some(e);
