@@ -2,6 +2,7 @@
 
 import importlib.util
 
+import numpy as np
 import pytest
 
 import exdem
@@ -31,6 +32,11 @@ def test_viaduct_case_builds_and_steps():
     spec = importlib.util.spec_from_file_location("viaduct", ROOT / "examples" / "double_deck_viaduct" / "run.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    sim = exdem.Simulation(module.case(3, 5.0, 4.0, 1.0, 0.5))
+    sim = exdem.Simulation(module.case(4, 9.81, 4.5, 1.0, 0.5))
     sim.step(10)
-    assert sim.n > 300
+    assert sim.n > 2000 and sim.bars is not None
+    # Each deck strip continues the frame's lattice: its bottom row is linked to the beam.
+    frame = np.isin(sim.links, sim.groups["frame"])
+    for deck in ("lower_deck", "upper_deck"):
+        on_deck = np.isin(sim.links, sim.groups[deck])
+        assert np.sum(on_deck.any(axis=1) & frame.any(axis=1)) > 50
