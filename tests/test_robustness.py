@@ -639,6 +639,8 @@ def test_any_record_file_and_motion_spec_resolve_or_give_a_one_line_input_error(
     (lambda s: setattr(s, "angular_velocity", np.zeros((s.n, 1))), "angular_velocity shape = (57, 1): must be (57,)"),
     (lambda s: setattr(s, "dt", "1e-4"), "dt = '1e-4': must be a real number"),
     (lambda s: s.set_damping(1j), "mass_proportional = 1j: must be a real number"),
+    (lambda s: setattr(s, "dt", 5e-324), "dt = 5e-324: must be at most the critical step"),
+    (lambda s: setattr(s, "dt", 1.0), "dt = 1e0: must be at most the critical step"),
 ])  # fmt: skip
 def test_api_values_of_the_wrong_type_or_shape_are_input_errors_not_coerced(call, expected):
     import exdem

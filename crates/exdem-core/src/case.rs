@@ -1008,6 +1008,12 @@ fn positive(field: String, v: f64) -> Result<f64> {
     }
 }
 
+/// Whether a step `dt` moves a run on: one that underflows (safety 5e-324, a critical step of
+/// 1e-320 s) or is a vanishing fraction of the critical step would freeze time.
+pub fn step_advances(dt: f64, dt_critical: f64) -> bool {
+    dt > 0.0 && dt >= 1e-15 * dt_critical.min(1.0)
+}
+
 /// Documented range of every Young's modulus (Pa): far beyond any solid's, a stiffness makes
 /// ω_max = √(k/m) overflow or the step underflow, and the run is unstable from its first step.
 const MODULUS_RANGE: [f64; 2] = [1e-6, 1e14];
@@ -1811,8 +1817,7 @@ impl CaseFile {
                 self.time.safety * critical.dt_critical
             }
         };
-        // A step that underflows (safety 5e-324, a critical step of 1e-320 s) would freeze time.
-        if !(sim.dt >= 1e-15 * critical.dt_critical.min(1.0) && sim.dt > 0.0) {
+        if !step_advances(sim.dt, critical.dt_critical) {
             let field = if self.time.dt.is_some() { "time.dt" } else { "time.safety" };
             let value = self.time.dt.unwrap_or(self.time.safety);
             return Err(Error::input(field, value, format!("gives a step dt = {:e} s, too small to advance the run (critical step {:.4e} s)", sim.dt, critical.dt_critical)));

@@ -233,8 +233,9 @@ impl Simulation {
     }
     #[setter]
     fn set_dt(&mut self, dt: f64) -> PyResult<()> {
-        if !(dt > 0.0 && dt <= self.p.critical.dt_critical) {
-            return Err(InputError::new_err(format!("dt = {dt}: must be > 0 and ≤ the critical step {:.4e} s", self.p.critical.dt_critical)));
+        let critical = self.p.critical.dt_critical;
+        if !(exdem_core::case::step_advances(dt, critical) && dt <= critical) {
+            return Err(InputError::new_err(format!("dt = {dt:e}: must be at most the critical step {critical:.4e} s and at least 1e-15 of it (or of 1 s), so that time advances")));
         }
         self.p.sim.dt = dt;
         Ok(())
