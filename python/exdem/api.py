@@ -137,6 +137,10 @@ class Simulation:
         sim.use_stage("shake")
         sim.step(1000)
         x = sim.position          # (n, 2) array of [x, z] in metres
+
+    A Simulation belongs to the thread that created it: used from another it raises
+    :class:`exdem.InputError` (make one in each thread). Ctrl-C stops :meth:`step` after a whole
+    step with KeyboardInterrupt; the state is that step's and stepping can go on.
     """
 
     def __init__(self, case: str | Path | Mapping[str, Any]):
