@@ -563,6 +563,52 @@ def _(r, ax):
     _column(r, ax, "N = 0.1 f_c A_g")
 
 
+def _portal_elastic(r, ax, what, unit, scale):
+    s = r["series"]
+    ax.plot(s["fe_cell_m"] * 1e3, s["fe"] * scale, "o-", label="plane-stress finite elements (9-node)")
+    ax.axhline(s["model"][0] * scale, color="C1", label="exdem, linearised model")
+    ref = r["reference"] * scale
+    ax.axhspan(ref * (1 - r["tolerance"]), ref * (1 + r["tolerance"]), color="0.92", label=f"±{r['tolerance'] * 100:.0f} % of the finest")
+    ax.set_xlabel("finite-element cell size (mm)")
+    ax.set_ylabel(f"{what} ({unit})")
+    ax.legend(fontsize=8)
+    ax.set_title(f"RC portal frame, {what}: exdem {r['error'] * 100:+.2f} % from the finite elements", fontsize=9)
+
+
+@plot("rc.portal_stiffness")
+def _(r, ax):
+    _portal_elastic(r, ax, "lateral stiffness", "MN/m", 1e-6)
+
+
+@plot("rc.portal_period")
+def _(r, ax):
+    _portal_elastic(r, ax, "first period", "s", 1.0)
+
+
+@plot("rc.portal_pushover")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["drift_percent"], s["base_shear_kN"], color="0.75", lw=0.8, label="sampled")
+    ax.plot(s["drift_percent"], s["running_mean_kN"], lw=1.5, label="running mean (±6 samples)")
+    ax.axhline(r["reference"] / 1e3, color="k", ls="--", lw=1, label="sway mechanism 4 M_n/h")
+    ax.axhspan(0.85 * r["reference"] / 1e3, 1.15 * r["reference"] / 1e3, color="0.92", label="±15 %")
+    ax.set_xlabel("drift (% of the column height to the beam axis)")
+    ax.set_ylabel("base shear (kN)")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(f"RC portal frame pushover: peak {r['measured'] / 1e3:.0f} kN, {(r['measured'] / r['reference'] - 1) * 100:+.1f} % from the mechanism", fontsize=9)
+
+
+@plot("seismic.ssi_linear")
+def _(r, ax):
+    s = r["series"]
+    ax.plot(s["time"], s["beam_fe"], color="k", lw=1.2, label="plane-strain finite elements")
+    ax.plot(s["time"], s["beam_model"], color="C1", lw=0.9, ls="--", label="exdem")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("beam acceleration (m/s²)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Frame on a layered deposit, Ricker base: sway {r['measured']:.2f} Hz vs {r['reference']:.2f} Hz", fontsize=9)
+
+
 @plot("rc.mesh_objectivity")
 def _(r, ax):
     s = r["series"]

@@ -52,7 +52,8 @@ def _case_ids():
 
 def test_verification_ids_cover_the_named_cases():
     assert {"dem.collision_energy", "dem.restitution", "dem.incline", "dem.energy_drift", "dem.critical_dt",
-            "seismic.recorder", "seismic.interface_energy"} <= set(_case_ids())  # fmt: skip
+            "seismic.recorder", "seismic.interface_energy", "seismic.ssi_linear",
+            "rc.portal_pushover", "rc.portal_period", "rc.portal_stiffness"} <= set(_case_ids())  # fmt: skip
     assert set(KNOWN_UNMET) <= set(_case_ids())
 
 

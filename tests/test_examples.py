@@ -19,13 +19,15 @@ def test_example_case_builds_and_steps(name, elements):
 
 
 def test_portal_frame_cases_build_and_step():
-    spec = importlib.util.spec_from_file_location("portal_frame", ROOT / "examples" / "portal_frame" / "run.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    for loading in ("free", "push", "shake"):
-        sim = exdem.Simulation(module.case(4, loading, 0.01))
+    from exdem import portal_frame
+
+    for text in (portal_frame.case(4, "free", 0.01), portal_frame.case(4, "push", 0.01), portal_frame.shake_case(4, 0.01, 12.0, 2.0)):
+        sim = exdem.Simulation(text)
         sim.step(10)
         assert sim.n > 100 and sim.bars is not None
+    # Every longitudinal bar piece is found along its line; the rest are stirrup legs.
+    along = portal_frame.longitudinal(sim)
+    assert 0.2 < along.mean() < 0.5
 
 
 def test_viaduct_case_builds_and_steps():

@@ -195,7 +195,7 @@ class Simulation:
         return self._sim.unbalanced_ratio()
 
     def critical_step(self) -> dict:
-        """ω_max by power iteration on M⁻¹K, the critical step 2/ω_max and the CFL estimate d_min/v_p."""
+        """ω_max by Lanczos iteration on M⁻¹K, the critical step 2/ω_max and the CFL estimate d_min/v_p."""
         return self._sim.critical_step()
 
     def write_vtk(self, path: str | Path) -> None:

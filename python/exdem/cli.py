@@ -49,7 +49,7 @@ def _cmd_check(args) -> int:
         print(f"  bars {b['name']}: {len(groups[b['name']])} nodes in region {b['region']}")
     print(f"dt: {s['dt']:.4e} s   critical 2/ω_max: {s['dt_critical']:.4e} s   CFL d_min/v_p: {s['dt_cfl']:.4e} s")
     if not s["power_converged"]:
-        print(f"warning: the power iteration for ω_max stopped unconverged after {s['power_iterations']} iterations; the critical step may be too long: lower time.safety or give time.dt")
+        print(f"warning: the Lanczos iteration for ω_max did not converge in {s['power_iterations']} steps; the critical step uses its upper residual bound")
     stages = ", ".join(f"{n} ({k} steps)" for n, k in s["stages"])
     print(f"stages: {stages}")
     print(f"steps: {s['steps']}   estimated run time: {s['estimated_run_time_s']:.1f} s")

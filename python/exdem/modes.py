@@ -4,8 +4,9 @@ The stiffness K is the operator every law gives for the critical step (``Simulat
 _product``), linearised about the state the case builds (the reference configuration, nothing
 cracked), assembled column by column on the free dofs; the mass is the lumped element mass (and
 rotary inertia). Dofs that no law stiffens (an element's rotation under the elastic-wave law,
-which puts no moment on it) are left out. The generalised problem K φ = ω² M φ is solved densely
-(scipy), so the model is limited to ``MAX_DOFS`` free dofs.
+which puts no moment on it) are left out; `[[tie]]` pairs share their dofs. The generalised problem K φ = ω² M φ is solved by
+shift-invert Lanczos on the sparse K (scipy); the model is limited to ``MAX_DOFS`` free dofs (the
+assembly probes K one column at a time).
 """
 
 from __future__ import annotations
@@ -15,12 +16,80 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
 
 from ._core import InputError
 from .api import Simulation
 
-MAX_DOFS = 12000
+MAX_DOFS = 30000
+
+
+def stiffness_matrix(sim: Simulation) -> tuple[scipy.sparse.csr_matrix, np.ndarray, np.ndarray]:
+    """The linearised stiffness on the stiffened free dofs, symmetrised, as a sparse matrix; their
+    lumped masses (or rotary inertias); and the dofs as (element, 0 | 1 | 2 for x, z, rotation)."""
+    n = sim.n
+    held = sim._sim.prescribed
+    candidates = np.array([(i, d) for i in range(n) for d in range(3) if not held[i] & (1 << d)]).reshape(-1, 2)
+    if len(candidates) > MAX_DOFS:
+        raise InputError(f"modes: the model has {len(candidates)} free dofs; at most {MAX_DOFS}")
+    flat = 3 * candidates[:, 0] + candidates[:, 1]
+    where = np.full(3 * n, -1)
+    where[flat] = np.arange(len(flat))
+    rows, cols, vals = [], [], []
+    probe = np.zeros((n, 3))
+    for k, (i, d) in enumerate(candidates):
+        probe[i, d] = 1.0
+        y, m = sim._sim.stiffness_product(np.ascontiguousarray(probe[:, :2]), np.ascontiguousarray(probe[:, 2]))
+        probe[i, d] = 0.0
+        column = np.column_stack([y, m]).ravel()
+        hit = np.flatnonzero(column)
+        hit = hit[where[hit] >= 0]
+        rows.append(where[hit])
+        cols.append(np.full(len(hit), k))
+        vals.append(column[hit])
+    size = len(candidates)
+    columns = scipy.sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(size, size)).tocsr()
+    stiffness = (0.5 * (columns + columns.T)).tocsr()
+    diagonal = stiffness.diagonal()
+    # Dofs that no law stiffens (rotations under the elastic-wave law) are left out.
+    keep = np.flatnonzero(diagonal > 1e-12 * diagonal.max())
+    mass = np.array([sim.mass[i] if d < 2 else sim._sim.inertia[i] for i, d in candidates[keep]])
+    return stiffness[keep][:, keep].tocsr(), mass, candidates[keep]
+
+
+def tie_map(sim: Simulation, dofs: np.ndarray) -> scipy.sparse.csr_matrix:
+    """The map P (len(dofs) × r) from the independent dofs to `dofs` under the case's `[[tie]]`
+    pairs, which move together in every dof: K → Pᵀ K P, masses → Pᵀ m, shapes → P φ."""
+    index = {(int(i), int(d)): k for k, (i, d) in enumerate(dofs)}
+    owner = np.arange(len(dofs))
+    for a, b in sim._sim.ties:
+        for d in range(3):
+            if (a, d) in index and (b, d) in index:
+                owner[index[(int(b), d)]] = owner[index[(int(a), d)]]
+    kept, column = np.unique(owner, return_inverse=True)
+    return scipy.sparse.coo_matrix((np.ones(len(dofs)), (np.arange(len(dofs)), column)), shape=(len(dofs), len(kept))).tocsr()
+
+
+def tied_modes(sim: Simulation, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The lowest modes of the linearised model with its ties: circular frequencies, mode vectors
+    on `dofs` (columns), the lumped masses and the dofs of `stiffness_matrix`."""
+    stiffness, mass, dofs = stiffness_matrix(sim)
+    p = tie_map(sim, dofs)
+    if len(mass) < count + 1:
+        raise InputError(f"modes count = {count}: the model has only {len(mass)} stiffened free dofs")
+    omega, vectors = lowest_modes((p.T @ stiffness @ p).tocsr(), p.T @ mass, count)
+    return omega, p @ vectors, mass, dofs
+
+
+def lowest_modes(stiffness: scipy.sparse.csr_matrix, mass: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The `count` lowest circular frequencies (rad/s, ascending) of K φ = ω² M φ with M =
+    diag(mass), and their mode vectors (columns)."""
+    # Shift-invert about a small negative shift: the lowest modes, rigid-body ones included.
+    shift = -1e-9 * float(np.max(stiffness.diagonal() / mass))
+    values, vectors = scipy.sparse.linalg.eigsh(stiffness.tocsc(), k=count, M=scipy.sparse.diags(mass).tocsc(), sigma=shift, which="LM")
+    order = np.argsort(values)
+    return np.sqrt(np.maximum(values[order], 0.0)), vectors[:, order]
 
 
 def modes(case: str | Path | Mapping[str, Any], count: int = 6) -> dict:
@@ -30,35 +99,14 @@ def modes(case: str | Path | Mapping[str, Any], count: int = 6) -> dict:
     if not (isinstance(count, int) and count >= 1):
         raise InputError(f"modes count = {count}: must be an integer >= 1")
     sim = Simulation(case)
-    n = sim.n
-    held = sim._sim.prescribed
-    candidates = [(i, d) for i in range(n) for d in range(3) if not held[i] & (1 << d)]
-    if len(candidates) > MAX_DOFS:
-        raise InputError(f"modes: the model has {len(candidates)} free dofs; at most {MAX_DOFS} for the dense eigensolver")
-    flat = np.array([3 * i + d for i, d in candidates])
-    columns = np.empty((len(candidates), len(candidates)))
-    probe = np.zeros(3 * n)
-    for k, j in enumerate(flat):
-        probe[j] = 1.0
-        y, m = sim._sim.stiffness_product(np.ascontiguousarray(probe.reshape(n, 3)[:, :2]), np.ascontiguousarray(probe.reshape(n, 3)[:, 2]))
-        probe[j] = 0.0
-        columns[:, k] = np.column_stack([y, m]).ravel()[flat]
-    stiffness = 0.5 * (columns + columns.T)
-    diagonal = np.diag(stiffness)
-    keep = np.nonzero(diagonal > 1e-12 * diagonal.max())[0]
-    if len(keep) < count:
-        raise InputError(f"modes count = {count}: the model has only {len(keep)} stiffened free dofs")
-    mass = np.array([sim.mass[i] if d < 2 else sim._sim.inertia[i] for i, d in candidates])[keep]
-    values, vectors = scipy.linalg.eigh(stiffness[np.ix_(keep, keep)], np.diag(mass), subset_by_index=[0, count - 1])
-    omega = np.sqrt(np.maximum(values, 0.0))
-    shape = np.zeros((count, n, 3))
-    for k, dof in enumerate(np.array(candidates)[keep]):
-        shape[:, dof[0], dof[1]] = vectors[k, :]
+    omega, vectors, mass, dofs = tied_modes(sim, count)
+    shape = np.zeros((count, sim.n, 3))
+    shape[:, dofs[:, 0], dofs[:, 1]] = vectors.T
     for mode in shape:
         largest = np.abs(mode[:, :2]).max()
         if largest > 0:
             mode /= largest
-    return {"frequency_hz": omega / (2 * np.pi), "period_s": 2 * np.pi / np.where(omega > 0, omega, np.nan), "shape": shape, "free_dofs": len(keep), "reference": sim.reference}
+    return {"frequency_hz": omega / (2 * np.pi), "period_s": 2 * np.pi / np.where(omega > 0, omega, np.nan), "shape": shape, "free_dofs": len(mass), "reference": sim.reference}
 
 
 def write(result: dict, out: Path) -> list[Path]:

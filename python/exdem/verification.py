@@ -15,7 +15,7 @@ from typing import Callable
 CASES: dict[str, Callable[[], dict]] = {}
 
 # Modules whose import registers cases.
-CASE_MODULES: list[str] = ["exdem.seismic_cases", "exdem.run_cases"]
+CASE_MODULES: list[str] = ["exdem.seismic_cases", "exdem.run_cases", "exdem.rc_cases", "exdem.ssi_cases"]
 
 
 def case(case_id: str):

@@ -412,6 +412,12 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     let mut last_line = 0.0;
     let mut last_poll = Instant::now();
     let mut warnings: Vec<String> = Vec::new();
+    if !p.critical.converged {
+        warnings.push(format!(
+            "the largest-frequency estimate for the critical step did not converge in {} Lanczos steps; dt is taken from its upper residual bound (omega_max <= {:.4e} rad/s)",
+            p.critical.iterations, p.critical.omega_power
+        ));
+    }
     'stages: for (k, stage) in p.stages.clone().iter().enumerate() {
         if failure.is_some() {
             break;

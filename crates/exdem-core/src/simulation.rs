@@ -97,13 +97,14 @@ impl Energy {
 /// The critical time step from the assembled operator and from simpler estimates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CriticalStep {
-    /// √ of the largest eigenvalue of M⁻¹K from power iteration (rad/s).
+    /// √ of the largest eigenvalue of M⁻¹K by Lanczos iteration on the assembled operator (rad/s;
+    /// the field keeps its historical name).
     pub omega_power: f64,
     /// max √(2k/m) over the laws' stiffest pairs and lightest elements, a bound before contacts form.
     pub omega_pair: f64,
     pub iterations: usize,
-    /// Whether the power iteration met its tolerance before the iteration cap (else ω_power is a
-    /// lower bound and the step may be too long).
+    /// Whether the Lanczos iteration met its tolerance before the cap (else ω_power is the largest
+    /// Ritz value plus its residual bound, a safe side estimate, and the run warns).
     pub converged: bool,
     /// 2 / max(ω_power, ω_pair) (s), before the safety factor.
     pub dt_critical: f64,
@@ -667,10 +668,14 @@ impl Simulation {
         y
     }
 
-    /// The largest eigenvalue of S K S by power iteration, S = diag(s) per dof (zero for held
-    /// dofs), K the stiffness (or, with `damping`, the part stiffness damping acts on):
-    /// (λ, iterations, converged).
-    fn power_iteration(&self, s: &[[f64; 3]], damping: bool) -> (f64, usize, bool) {
+    /// The largest eigenvalue of S K S, S = diag(s) per dof (zero for held dofs), K the stiffness
+    /// (or, with `damping`, the part stiffness damping acts on), by Lanczos iteration:
+    /// (λ, iterations, converged). Lanczos rather than plain power iteration because the spectra
+    /// of packings cluster at the top, where the power method needs many thousand products.
+    /// Unconverged after the cap, it returns the largest Ritz value plus its residual bound
+    /// β_k |y_k|, so the step taken from it errs on the safe side.
+    fn largest_eigenvalue(&self, s: &[[f64; 3]], damping: bool) -> (f64, usize, bool) {
+        const CAP: usize = 3000;
         let n = s.len();
         // A fixed pseudo-random start so that the estimate is reproducible.
         let mut seed = 0x9E37_79B9_7F4A_7C15u64;
@@ -680,44 +685,67 @@ impl Simulation {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        let mut x = Dofs::zeros(n);
+        let mut q = Dofs::zeros(n);
         for i in 0..n {
-            x.translation[i] = [rnd() * s[i][0].signum(), rnd() * s[i][1].signum()];
-            x.rotation[i] = rnd() * s[i][2].signum();
+            q.translation[i] = [rnd() * s[i][0].signum(), rnd() * s[i][1].signum()];
+            q.rotation[i] = rnd() * s[i][2].signum();
         }
-        let (mut v, mut y) = (Dofs::zeros(n), Dofs::zeros(n));
-        let mut lambda = 0.0;
-        for it in 1..=3000 {
-            let norm = x.dot(&x).sqrt();
-            if norm == 0.0 {
-                return (lambda, it, true);
-            }
+        let norm = q.dot(&q).sqrt();
+        if norm == 0.0 {
+            return (0.0, 0, true);
+        }
+        q.scale(1.0 / norm);
+        let (mut previous, mut w, mut v) = (Dofs::zeros(n), Dofs::zeros(n), Dofs::zeros(n));
+        let (mut alpha, mut beta): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+        let mut theta = 0.0;
+        for k in 1..=CAP {
+            // w = S K S q
             for i in 0..n {
-                v.translation[i] = [x.translation[i][0] / norm * s[i][0], x.translation[i][1] / norm * s[i][1]];
-                v.rotation[i] = x.rotation[i] / norm * s[i][2];
+                v.translation[i] = [q.translation[i][0] * s[i][0], q.translation[i][1] * s[i][1]];
+                v.rotation[i] = q.rotation[i] * s[i][2];
             }
-            y.fill_zero();
+            w.fill_zero();
             for law in &self.laws {
                 if damping {
-                    law.add_damping_product(&self.model, &v, &mut y);
+                    law.add_damping_product(&self.model, &v, &mut w);
                 } else {
-                    law.add_stiffness_product(&self.model, &v, &mut y);
+                    law.add_stiffness_product(&self.model, &v, &mut w);
                 }
             }
             for i in 0..n {
-                y.translation[i] = [y.translation[i][0] * s[i][0], y.translation[i][1] * s[i][1]];
-                y.rotation[i] *= s[i][2];
+                w.translation[i] = [w.translation[i][0] * s[i][0], w.translation[i][1] * s[i][1]];
+                w.rotation[i] *= s[i][2];
             }
-            // Rayleigh quotient of A = S K S at x̂ = x/|x|; y = A x̂ becomes the next iterate.
-            let next = x.dot(&y) / norm;
-            std::mem::swap(&mut x, &mut y);
-            let converged = it > 50 && (next - lambda).abs() <= 1e-9 * next.abs();
-            lambda = next;
-            if converged {
-                return (lambda, it, true);
+            let a = w.dot(&q);
+            alpha.push(a);
+            w.axpy(-a, &q);
+            if let Some(&b) = beta.last() {
+                w.axpy(-b, &previous);
             }
+            let b = w.dot(&w).sqrt();
+            // Every 10 steps (and at an invariant subspace or the cap): the largest Ritz value.
+            let done = b <= 1e-14 * a.abs().max(f64::MIN_POSITIVE) || k == CAP || k == n * 3;
+            if k % 10 == 0 || done {
+                // The largest Ritz value and the last component of its vector.
+                let (next, last) = match tridiagonal_eigen(&alpha, &beta) {
+                    Some(ritz) => ritz.into_iter().map(|(value, _, last)| (value, last)).fold((f64::NEG_INFINITY, 1.0), |m, r| if r.0 > m.0 { r } else { m }),
+                    None => (theta, 1.0),
+                };
+                let converged = k > 20 && (next - theta).abs() <= 1e-10 * next.abs();
+                theta = next;
+                if converged || b <= 1e-14 * a.abs().max(f64::MIN_POSITIVE) || k == n * 3 {
+                    return (theta, k, true);
+                }
+                if k == CAP {
+                    return (theta + b * last.abs(), k, false);
+                }
+            }
+            beta.push(b);
+            std::mem::swap(&mut previous, &mut q);
+            std::mem::swap(&mut q, &mut w);
+            q.scale(1.0 / b);
         }
-        (lambda, 3000, lambda == 0.0)
+        unreachable!("the loop returns at its cap")
     }
 
     /// The largest damping rate c_max (1/s) of the stiffness part of `field`: the largest
@@ -736,10 +764,10 @@ impl Simulation {
                 [if free(i, dof::X) { t } else { 0.0 }, if free(i, dof::Z) { t } else { 0.0 }, if free(i, dof::ROT) { b / e.inertia[i].sqrt() } else { 0.0 }]
             })
             .collect();
-        self.power_iteration(&s, true).0.max(0.0)
+        self.largest_eigenvalue(&s, true).0.max(0.0)
     }
 
-    /// Largest natural frequency of the assembled model by power iteration on M^-½ K M^-½
+    /// Largest natural frequency of the assembled model by Lanczos iteration on M^-½ K M^-½
     /// (prescribed dofs held), and the critical step 2/ω_max.
     pub fn critical_step(&mut self) -> CriticalStep {
         if !self.evaluated {
@@ -758,7 +786,7 @@ impl Simulation {
                 ]
             })
             .collect();
-        let (lambda, iterations, met) = self.power_iteration(&inv_sqrt_m, false);
+        let (lambda, iterations, met) = self.largest_eigenvalue(&inv_sqrt_m, false);
         let omega_power = lambda.max(0.0).sqrt();
         let omega_pair = self.laws.iter().map(|l| l.pair_frequency_squared(&self.model)).fold(0.0, f64::max).sqrt();
         let omega = omega_power.max(omega_pair);
@@ -775,10 +803,76 @@ impl Simulation {
     }
 }
 
+/// Eigenvalues of the symmetric tridiagonal matrix with diagonal `diagonal` and off-diagonal `off`
+/// (off[i] joins rows i and i + 1), each with the first and last components of its unit
+/// eigenvector: implicit QL with shifts, carrying only those two rows of the eigenvector matrix
+/// (all that a Lanczos analysis reads), so O(m²). `None` if an eigenvalue does not converge.
+pub(crate) fn tridiagonal_eigen(diagonal: &[f64], off: &[f64]) -> Option<Vec<(f64, f64, f64)>> {
+    let m = diagonal.len();
+    let mut d = diagonal.to_vec();
+    let mut e = off.to_vec();
+    e.resize(m, 0.0);
+    let (mut first, mut last) = (vec![0.0; m], vec![0.0; m]);
+    first[0] = 1.0;
+    last[m - 1] = 1.0;
+    for l in 0..m {
+        let mut converged = false;
+        for _ in 0..100 {
+            // The first negligible off-diagonal at or below l splits the matrix there.
+            let mut k = l;
+            while k + 1 < m && e[k].abs() > f64::EPSILON * (d[k].abs() + d[k + 1].abs()) {
+                k += 1;
+            }
+            if k == l {
+                converged = true;
+                break;
+            }
+            // Shift from the leading 2 × 2 block's eigenvalue nearer d[l].
+            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+            let mut r = g.hypot(1.0);
+            g = d[k] - d[l] + e[l] / (g + r.copysign(g));
+            let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
+            let mut split = false;
+            for i in (l..k).rev() {
+                let (f, b) = (s * e[i], c * e[i]);
+                r = f.hypot(g);
+                e[i + 1] = r;
+                if r == 0.0 {
+                    d[i + 1] -= p;
+                    e[k] = 0.0;
+                    split = true;
+                    break;
+                }
+                s = f / r;
+                c = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * s + 2.0 * c * b;
+                p = s * r;
+                d[i + 1] = g + p;
+                g = c * r - b;
+                for z in [&mut first, &mut last] {
+                    let f = z[i + 1];
+                    z[i + 1] = s * z[i] + c * f;
+                    z[i] = c * z[i] - s * f;
+                }
+            }
+            if !split {
+                d[l] -= p;
+                e[l] = g;
+                e[k] = 0.0;
+            }
+        }
+        if !converged {
+            return None;
+        }
+    }
+    Some((0..m).map(|i| (d[i], first[i], last[i])).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::boundary::{AbsorbingBoundary, TimeFunction};
+    use crate::boundary::{AbsorbingBoundary, Prescription, TimeFunction};
     use crate::geom::Wall;
     use crate::laws::element_springs::{ElementSpringParams, ElementSprings};
     use crate::material::test_material;
@@ -793,6 +887,38 @@ mod tests {
 
     fn springs(m: &Model, kn: f64) -> Vec<Box<dyn Interaction>> {
         vec![Box::new(ElementSprings::new(m, ElementSpringParams { normal_stiffness: Some(kn), shear_ratio: 0.0, skin: 0.01 }))]
+    }
+
+    #[test]
+    fn tridiagonal_eigen_matches_the_second_difference_matrix() {
+        // tridiag(−1, 2, −1) of size m: λ_j = 2 − 2 cos θ_j, θ_j = jπ/(m+1), unit eigenvector
+        // √(2/(m+1)) sin(k θ_j), k = 1..m.
+        let m = 40;
+        let mut ritz = super::tridiagonal_eigen(&vec![2.0; m], &vec![-1.0; m - 1]).unwrap();
+        ritz.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let norm = (2.0 / (m as f64 + 1.0)).sqrt();
+        for (j, (value, first, last)) in ritz.into_iter().enumerate() {
+            let theta = (j + 1) as f64 * std::f64::consts::PI / (m as f64 + 1.0);
+            assert!((value - (2.0 - 2.0 * theta.cos())).abs() < 1e-13, "{j}: {value}");
+            assert!((first.abs() - norm * theta.sin()).abs() < 1e-12, "{j}: first {first}");
+            assert!((last.abs() - norm * (m as f64 * theta).sin().abs()).abs() < 1e-12, "{j}: last {last}");
+        }
+    }
+    #[test]
+    fn critical_step_of_a_long_chain_converges() {
+        // 1,500 touching discs between held ends: ω_max = 2√(k/m) sin(nπ/2(n+1)). The top of this
+        // spectrum is so clustered that plain power iteration stops at its cap far from converged.
+        let n = 1500;
+        let centres: Vec<Vec2> = (0..n + 2).map(|i| [2.0 * 0.05 * i as f64 * 0.999, 0.0]).collect();
+        let model = discs(&centres, 0.05);
+        let m = model.elements.mass[0];
+        let ends = BoundaryCondition { group: "ends".into(), elements: vec![0, (n + 1) as u32], dofs: dof::X | dof::Z | dof::ROT, prescription: Prescription::Fixed };
+        let laws = springs(&model, 1e6);
+        let mut sim = Simulation::new(model, laws, vec![ends], [0.0, 0.0], 1e-6).unwrap();
+        let c = sim.critical_step();
+        let exact = 2.0 * (1e6 / m).sqrt() * (n as f64 * std::f64::consts::PI / (2.0 * (n as f64 + 1.0))).sin();
+        assert!(c.converged && c.iterations < 3000, "{} iterations", c.iterations);
+        assert!((c.omega_power - exact).abs() < 1e-6 * exact, "{} vs {exact}", c.omega_power);
     }
 
     #[test]

@@ -35,16 +35,6 @@ fn product(model: &Model, laws: &[Box<dyn Interaction>], v: &Dofs, y: &mut Dofs)
     mask(model, y);
 }
 
-fn axpy(y: &mut Dofs, a: f64, x: &Dofs) {
-    for (p, q) in y.translation.iter_mut().zip(&x.translation) {
-        p[0] += a * q[0];
-        p[1] += a * q[1];
-    }
-    for (p, q) in y.rotation.iter_mut().zip(&x.rotation) {
-        *p += a * q;
-    }
-}
-
 /// Solve K u = `load` to the relative residual `tolerance` (at most `max_iterations`).
 pub fn solve(model: &Model, laws: &[Box<dyn Interaction>], load: &Dofs, tolerance: f64, max_iterations: usize) -> StaticSolution {
     let e = &model.elements;
@@ -69,8 +59,8 @@ pub fn solve(model: &Model, laws: &[Box<dyn Interaction>], load: &Dofs, toleranc
     while iterations < max_iterations && residual > tolerance {
         product(model, laws, &p, &mut kp);
         let alpha = rz / p.dot(&kp);
-        axpy(&mut u, alpha, &p);
-        axpy(&mut r, -alpha, &kp);
+        u.axpy(alpha, &p);
+        r.axpy(-alpha, &kp);
         precondition(&r, &mut z);
         let rz_new = r.dot(&z);
         for (a, b) in p.translation.iter_mut().zip(&z.translation) {

@@ -95,6 +95,53 @@ fn check_case<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<
     Ok(d)
 }
 
+/// A fibre analysis of a rectangular RC section with the model's concrete and steel laws
+/// (`exdem_core::verify::rc::member_section`): by default the verification members (0.5 × 0.5 m)
+/// at `rows` elements across; a keyword overrides that field. A dict of `nominal_moment` (N·m, at
+/// an extreme fibre strain of 0.0035), `yield_moment` (N·m) and `yield_curvature` (1/m).
+#[pyfunction]
+#[pyo3(signature = (rows, axial = 0.0, *, width = None, depth = None, cover = None, bar_area = None, compressive_strength = None, tensile_strength = None, yield_stress = None, hardening = None))]
+#[allow(clippy::too_many_arguments)]
+fn rc_section<'py>(
+    py: Python<'py>,
+    rows: usize,
+    axial: f64,
+    width: Option<f64>,
+    depth: Option<f64>,
+    cover: Option<f64>,
+    bar_area: Option<f64>,
+    compressive_strength: Option<f64>,
+    tensile_strength: Option<f64>,
+    yield_stress: Option<f64>,
+    hardening: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut m = exdem_core::verify::rc::MemberSection::verification(rows.max(1));
+    m.width = width.unwrap_or(m.width);
+    m.depth = depth.unwrap_or(m.depth);
+    m.cover = cover.unwrap_or(m.cover);
+    m.bar_area = bar_area.unwrap_or(m.bar_area);
+    m.compressive_strength = compressive_strength.unwrap_or(m.compressive_strength);
+    m.tensile_strength = tensile_strength.unwrap_or(m.tensile_strength);
+    m.yield_stress = yield_stress.unwrap_or(m.yield_stress);
+    m.hardening = hardening.unwrap_or(m.hardening);
+    let positive = [("width", m.width), ("depth", m.depth), ("cover", m.cover), ("bar_area", m.bar_area), ("compressive_strength", m.compressive_strength), ("tensile_strength", m.tensile_strength), ("yield_stress", m.yield_stress)];
+    if let Some((name, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+        return Err(InputError::new_err(format!("rc_section {name} = {v}: must be a finite number > 0")));
+    }
+    if rows == 0 || m.cover >= 0.5 * m.depth || !axial.is_finite() {
+        return Err(InputError::new_err(format!("rc_section: needs rows >= 1 (got {rows}), cover < depth/2 (got {} and {}) and a finite axial load (got {axial})", m.cover, m.depth)));
+    }
+    // The band: the element size of a hexagonal packing with `rows` across the depth.
+    let r = m.depth / (2.0 * rows as f64);
+    m.band = (2.0 * r * 3f64.sqrt() * r).sqrt();
+    let (nominal, first_yield) = exdem_core::verify::rc::member_section(&m, axial);
+    let d = PyDict::new(py);
+    d.set_item("nominal_moment", nominal.moment)?;
+    d.set_item("yield_moment", first_yield.map(|y| y.moment))?;
+    d.set_item("yield_curvature", first_yield.map(|y| y.curvature))?;
+    Ok(d)
+}
+
 /// Ids of the engine's verification cases, in order.
 #[pyfunction]
 fn verify_ids() -> Vec<&'static str> {
@@ -303,6 +350,12 @@ impl Simulation {
     fn prescribed<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
         PyArray1::from_slice(py, &self.p.sim.model.elements.prescribed)
     }
+    /// Tied element pairs (`[[tie]]`), (k, 2): each pair moves together in all three dofs.
+    #[getter]
+    fn ties<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let flat: Vec<u32> = self.p.sim.ties.iter().flatten().copied().collect();
+        Ok(PyArray1::from_vec(py, flat).reshape([self.p.sim.ties.len(), 2])?.into_any())
+    }
     /// K v for the stiffness of all laws linearised about the current state: `translation`
     /// (n, 2) and `rotation` (n) in, the same shapes out (N and N·m per model depth).
     fn stiffness_product<'py>(&mut self, py: Python<'py>, translation: PyReadonlyArray2<f64>, rotation: PyReadonlyArray1<f64>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray1<f64>>)> {
@@ -443,6 +496,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_case, m)?)?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;
     m.add_function(wrap_pyfunction!(verify_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(rc_section, m)?)?;
     m.add_class::<Simulation>()?;
     Ok(())
 }

@@ -34,6 +34,22 @@ impl Dofs {
         let r: f64 = self.rotation.iter().zip(&other.rotation).map(|(a, b)| a * b).sum();
         t + r
     }
+
+    /// self += a x
+    pub fn axpy(&mut self, a: f64, x: &Dofs) {
+        for (p, q) in self.translation.iter_mut().zip(&x.translation) {
+            p[0] += a * q[0];
+            p[1] += a * q[1];
+        }
+        for (p, q) in self.rotation.iter_mut().zip(&x.rotation) {
+            *p += a * q;
+        }
+    }
+
+    pub fn scale(&mut self, a: f64) {
+        self.translation.iter_mut().for_each(|p| *p = [a * p[0], a * p[1]]);
+        self.rotation.iter_mut().for_each(|p| *p *= a);
+    }
 }
 
 /// Energy terms a law keeps (J per model depth).

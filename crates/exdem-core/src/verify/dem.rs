@@ -256,7 +256,7 @@ fn critical_dt() -> Result<CaseResult> {
     let reference = chain_omega_max(n, KN, m);
     Ok(result(
         "dem.critical_dt",
-        "largest natural frequency (rad/s) of a chain of 20 touching discs between fixed ends, by power iteration on the assembled operator",
+        "largest natural frequency (rad/s) of a chain of 20 touching discs between fixed ends, by Lanczos iteration on the assembled operator",
         "uniform spring chain: ω_max = 2√(k/m) sin(nπ / 2(n+1))",
         reference,
         crit.omega_power,

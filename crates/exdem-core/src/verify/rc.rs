@@ -316,38 +316,88 @@ fn column_run() -> &'static std::result::Result<Pushover, String> {
     RUN.get_or_init(|| pushover(ROWS, 0.0).map_err(|e| e.to_string()))
 }
 
-/// The section of the column with the model's laws: concrete by `Crushing` (band: the element
-/// size) and linear tension softening with G_f, steel bilinear with the same hardening.
-fn section_reference(rows: usize, axial: f64) -> (SectionPoint, Option<SectionPoint>) {
-    let r = WIDTH / (2.0 * rows as f64);
-    let band = (2.0 * r * 3f64.sqrt() * r).sqrt();
-    let crushing = Crushing { strength: F_C, peak_strain: 2e-3, fracture_energy: crate::case::default_crushing_energy(F_C), residual: 0.1 };
+/// A rectangular RC section with two symmetric layers of bars and the model's concrete and steel
+/// laws: the input of a fibre analysis (`member_section`).
+#[derive(Clone, Copy, Debug)]
+pub struct MemberSection {
+    /// Width in the model depth and depth across the member (m).
+    pub width: f64,
+    pub depth: f64,
+    /// Face to the bars' centre (m) and one layer's area (m²).
+    pub cover: f64,
+    pub bar_area: f64,
+    pub concrete_young: f64,
+    pub compressive_strength: f64,
+    pub tensile_strength: f64,
+    pub fracture_energy: f64,
+    pub steel_young: f64,
+    pub yield_stress: f64,
+    pub hardening: f64,
+    /// The crushing and cracking band: the element size of the model it is compared with (m).
+    pub band: f64,
+}
+
+impl MemberSection {
+    /// The verification members (0.5 × 0.5 m, the column's laws) at `rows` elements across a
+    /// hexagonal packing.
+    pub fn verification(rows: usize) -> MemberSection {
+        let r = WIDTH / (2.0 * rows as f64);
+        MemberSection {
+            width: WIDTH,
+            depth: WIDTH,
+            cover: COVER,
+            bar_area: BAR_AREA,
+            concrete_young: E_C,
+            compressive_strength: F_C,
+            tensile_strength: F_T,
+            fracture_energy: G_F,
+            steel_young: E_S,
+            yield_stress: F_Y,
+            hardening: HARDENING,
+            // The square root of a hexagonal element's area.
+            band: (2.0 * r * 3f64.sqrt() * r).sqrt(),
+        }
+    }
+}
+
+/// The section's nominal point (the moment when the extreme compression fibre reaches 0.0035)
+/// and its first yield of the tension bars, under the axial load `axial` (N, compression
+/// positive): concrete by `Crushing` over the band and linear tension softening with G_f, steel
+/// bilinear with the hardening.
+pub fn member_section(m: &MemberSection, axial: f64) -> (SectionPoint, Option<SectionPoint>) {
+    let crushing = Crushing { strength: m.compressive_strength, peak_strain: 2e-3, fracture_energy: crate::case::default_crushing_energy(m.compressive_strength), residual: 0.1 };
     let concrete = move |eps: f64| {
         if eps < 0.0 {
-            -crushing.envelope(E_C, band, -eps)
+            -crushing.envelope(m.concrete_young, m.band, -eps)
         } else {
-            let (crack, ultimate) = (F_T / E_C, F_T / E_C + 2.0 * G_F / (F_T * band));
+            let crack = m.tensile_strength / m.concrete_young;
+            let ultimate = crack + 2.0 * m.fracture_energy / (m.tensile_strength * m.band);
             if eps <= crack {
-                E_C * eps
+                m.concrete_young * eps
             } else {
-                (F_T * (ultimate - eps) / (ultimate - crack)).max(0.0)
+                (m.tensile_strength * (ultimate - eps) / (ultimate - crack)).max(0.0)
             }
         }
     };
-    let steel = |eps: f64| {
-        let ey = F_Y / E_S;
+    let steel = move |eps: f64| {
+        let ey = m.yield_stress / m.steel_young;
         if eps.abs() <= ey {
-            E_S * eps
+            m.steel_young * eps
         } else {
-            eps.signum() * (F_Y + HARDENING * E_S * (eps.abs() - ey))
+            eps.signum() * (m.yield_stress + m.hardening * m.steel_young * (eps.abs() - ey))
         }
     };
-    let z = 0.5 * WIDTH - COVER;
-    let section = Section { width: WIDTH, depth: WIDTH, fibres: 400, steel: vec![SteelLayer { z, area: BAR_AREA }, SteelLayer { z: -z, area: BAR_AREA }], concrete: &concrete, steel_law: &steel };
-    // The nominal strength: the moment when the extreme compression fibre reaches 0.0035.
-    let curve = section.moment_curvature(-axial, &(1..=2000).map(|k| k as f64 * 1e-4).collect::<Vec<_>>());
+    let z = 0.5 * m.depth - m.cover;
+    let section = Section { width: m.width, depth: m.depth, fibres: 400, steel: vec![SteelLayer { z, area: m.bar_area }, SteelLayer { z: -z, area: m.bar_area }], concrete: &concrete, steel_law: &steel };
+    // Curvatures to 0.2/m scaled by the depth (0.5 m: as the column's analysis).
+    let step = 1e-4 * 0.5 / m.depth;
+    let curve = section.moment_curvature(-axial, &(1..=2000).map(|k| k as f64 * step).collect::<Vec<_>>());
     let nominal = curve.iter().copied().find(|p| p.top_strain <= -3.5e-3).unwrap_or(*curve.last().expect("a moment–curvature curve"));
-    (nominal, section.first_yield(-axial, F_Y / E_S, 0.05, 2000))
+    (nominal, section.first_yield(-axial, m.yield_stress / m.steel_young, 0.05 * 0.5 / m.depth, 2000))
+}
+
+fn section_reference(rows: usize, axial: f64) -> (SectionPoint, Option<SectionPoint>) {
+    member_section(&MemberSection::verification(rows), axial)
 }
 
 /// The peak of M_base/L = V + N u/L of a pushover to 2 % drift against M_n/L.

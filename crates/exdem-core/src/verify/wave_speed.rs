@@ -276,72 +276,6 @@ fn speeds() -> Result<CaseResult> {
     ))
 }
 
-/// Eigenvalues of the symmetric tridiagonal matrix with diagonal `diagonal` and off-diagonal `off`
-/// (off[i] joins rows i and i + 1), each with the first and last components of its unit
-/// eigenvector: implicit QL with shifts, carrying only those two rows of the eigenvector matrix
-/// (all that a Lanczos analysis reads), so O(m²). `None` if an eigenvalue does not converge.
-fn tridiagonal_eigen(diagonal: &[f64], off: &[f64]) -> Option<Vec<(f64, f64, f64)>> {
-    let m = diagonal.len();
-    let mut d = diagonal.to_vec();
-    let mut e = off.to_vec();
-    e.resize(m, 0.0);
-    let (mut first, mut last) = (vec![0.0; m], vec![0.0; m]);
-    first[0] = 1.0;
-    last[m - 1] = 1.0;
-    for l in 0..m {
-        let mut converged = false;
-        for _ in 0..100 {
-            // The first negligible off-diagonal at or below l splits the matrix there.
-            let mut k = l;
-            while k + 1 < m && e[k].abs() > f64::EPSILON * (d[k].abs() + d[k + 1].abs()) {
-                k += 1;
-            }
-            if k == l {
-                converged = true;
-                break;
-            }
-            // Shift from the leading 2 × 2 block's eigenvalue nearer d[l].
-            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            let mut r = g.hypot(1.0);
-            g = d[k] - d[l] + e[l] / (g + r.copysign(g));
-            let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
-            let mut split = false;
-            for i in (l..k).rev() {
-                let (f, b) = (s * e[i], c * e[i]);
-                r = f.hypot(g);
-                e[i + 1] = r;
-                if r == 0.0 {
-                    d[i + 1] -= p;
-                    e[k] = 0.0;
-                    split = true;
-                    break;
-                }
-                s = f / r;
-                c = g / r;
-                g = d[i + 1] - p;
-                r = (d[i] - g) * s + 2.0 * c * b;
-                p = s * r;
-                d[i + 1] = g + p;
-                g = c * r - b;
-                for z in [&mut first, &mut last] {
-                    let f = z[i + 1];
-                    z[i + 1] = s * z[i] + c * f;
-                    z[i] = c * z[i] - s * f;
-                }
-            }
-            if !split {
-                d[l] -= p;
-                e[l] = g;
-                e[k] = 0.0;
-            }
-        }
-        if !converged {
-            return None;
-        }
-    }
-    Some((0..m).map(|i| (d[i], first[i], last[i])).collect())
-}
-
 /// Lanczos steps allowed to `modal_frequency`.
 const LANCZOS_STEPS: usize = 4000;
 
@@ -374,7 +308,7 @@ fn modal_frequency(model: &Model, law: &dyn Interaction, shape: &[Vec2]) -> Resu
         let b = dot(&z, &z).sqrt();
         alpha.push(a);
         if step % 20 == 0 {
-            let ritz = tridiagonal_eigen(&alpha, &beta).ok_or_else(|| crate::error::Error::input("modal_frequency", step, "the Lanczos matrix's eigenvalues did not converge"))?;
+            let ritz = crate::simulation::tridiagonal_eigen(&alpha, &beta).ok_or_else(|| crate::error::Error::input("modal_frequency", step, "the Lanczos matrix's eigenvalues did not converge"))?;
             let (theta, _, last) = ritz.into_iter().fold((0.0f64, 0.0f64, 0.0f64), |best, r| if r.1.abs() > best.1.abs() { r } else { best });
             if b * last.abs() <= 1e-7 * theta {
                 return Ok((theta.sqrt(), alpha[0].max(0.0).sqrt()));
@@ -615,21 +549,6 @@ mod tests {
         assert!(r.passed, "{id}: {} — measured {} vs reference {} (error {:.3e} > tolerance {:.1e})", r.measures, r.measured, r.reference, r.error, r.tolerance);
     }
 
-    #[test]
-    fn tridiagonal_eigen_matches_the_second_difference_matrix() {
-        // tridiag(−1, 2, −1) of size m: λ_j = 2 − 2 cos θ_j, θ_j = jπ/(m+1), unit eigenvector
-        // √(2/(m+1)) sin(k θ_j), k = 1..m.
-        let m = 40;
-        let mut ritz = super::tridiagonal_eigen(&vec![2.0; m], &vec![-1.0; m - 1]).unwrap();
-        ritz.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let norm = (2.0 / (m as f64 + 1.0)).sqrt();
-        for (j, (value, first, last)) in ritz.into_iter().enumerate() {
-            let theta = (j + 1) as f64 * std::f64::consts::PI / (m as f64 + 1.0);
-            assert!((value - (2.0 - 2.0 * theta.cos())).abs() < 1e-13, "{j}: {value}");
-            assert!((first.abs() - norm * theta.sin()).abs() < 1e-12, "{j}: first {first}");
-            assert!((last.abs() - norm * (m as f64 * theta).sin().abs()).abs() < 1e-12, "{j}: last {last}");
-        }
-    }
     #[test]
     fn lanczos_frequency_matches_the_time_signal_of_the_released_mode() {
         // Released from the Lamé shape, the 16 × 16 plate oscillates (overlap 0.9999) in the mode
