@@ -76,12 +76,18 @@ def _long_run(tmp_path):
     return path
 
 
+def _started_run(case, out):
+    """`exdem run case --out out`, returned once it is stepping: waits on the run's output (history
+    rows), not on the clock."""
+    proc = subprocess.Popen([str(EXDEM), "run", str(case), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    while proc.poll() is None and not ((out / "energy.csv").exists() and (out / "energy.csv").stat().st_size > 2000):
+        time.sleep(0.05)
+    return proc
+
+
 def test_sigterm_stops_a_run_like_ctrl_c(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen([str(EXDEM), "run", str(_long_run(tmp_path)), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # Waits on the run's output, not on the clock: stepping has begun once history rows exist.
-    while proc.poll() is None and not ((out / "energy.csv").exists() and (out / "energy.csv").stat().st_size > 2000):
-        time.sleep(0.2)
+    proc = _started_run(_long_run(tmp_path), out)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate()
     assert proc.returncode == 4, err
@@ -119,9 +125,7 @@ def test_a_write_that_fails_mid_run_leaves_a_failed_summary(tmp_path):
 
 def test_a_running_summary_reserves_room_for_the_final_one(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen([str(EXDEM), "run", str(_long_run(tmp_path)), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    while proc.poll() is None and not ((out / "energy.csv").exists() and (out / "energy.csv").stat().st_size > 2000):
-        time.sleep(0.2)
+    proc = _started_run(_long_run(tmp_path), out)
     text = (out / "summary.json").read_text()
     proc.send_signal(signal.SIGINT)
     proc.communicate()
@@ -134,9 +138,7 @@ def test_ctrl_c_stops_a_run_of_stages_shorter_than_the_old_polling_interval(tmp_
     path = tmp_path / "case.toml"
     path.write_text(emit(small_case(model={"gravity": [0.0, 0.0]}, stage=stages, output={"history_interval": 1e-3, "vtk": False})))
     out = tmp_path / "out"
-    proc = subprocess.Popen([str(EXDEM), "run", str(path), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    while proc.poll() is None and not ((out / "energy.csv").exists() and (out / "energy.csv").stat().st_size > 2000):
-        time.sleep(0.05)
+    proc = _started_run(path, out)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate()
     assert proc.returncode == 4, err
