@@ -39,9 +39,10 @@ def test_verify_unknown_id_is_an_error(cli):
 
 # Targets measured and not met, each with its reason (docs/verification.md). The test fails if
 # any other case fails, and also if one of these starts passing, so the list stays true.
-KNOWN_UNMET = {
-    "wave.fracture": "brittle pull-apart: the first crack comes at the notch strength and the halves separate, but 3 of 58 broken links lie away from the notch",
-}
+# Cases whose targets are not met (docs/verification.md says why); none at present. wave.fracture
+# left this list with the Lanczos critical step: its clean split depends on the brittle cascade's
+# order (docs/verification.md, "wave.fracture").
+KNOWN_UNMET: dict[str, str] = {}
 
 
 def _case_ids():

@@ -1,8 +1,9 @@
 """``seismic.ssi_linear``: a frame on a layered deposit, nothing breaking, against an independent
 finite-element model of the same system (exdem.plane_fe).
 
-The system is the default demo's (examples/site_response) without its bars and strengths: a
-40 m wide deposit of 6.2 m of soft clay (V_s ≈ 155 m/s) over 8.3 m of dense gravel (V_s ≈ 310
+The system is the default demo's (examples/site_response) without its bars and strengths, with
+finer soil (r = 0.25 m; the demo's 0.5 m makes the foundation far too stiff, docs/verification.md):
+a 40 m wide deposit of 6.2 m of soft clay (V_s ≈ 155 m/s) over 8.55 m of dense gravel (V_s ≈ 310
 m/s) above the held base row, and a concrete portal frame (footings 1.8 × 0.6 m in pockets of
 the clay, columns and beam 0.6 m, plane strain) linked to the clay by the footing interface law
 (strengths out of reach). Side columns tied (periodic), base rigid. Compared: the frame's sway
@@ -25,7 +26,7 @@ from .api import Simulation
 from .modes import tied_modes
 from .verification import case
 
-WIDTH, TOP, BASE, LAYER = 40.0, 15.0, 0.5, 8.8  # m; BASE: the held row's centres
+WIDTH, TOP, LAYER = 40.0, 15.0, 8.8  # m
 SOILS = {"gravel": (5.0e8, 0.3, 2000.0), "clay": (1.17e8, 0.35, 1800.0)}
 CONCRETE = (2.5e10, 0.2, 2400.0)
 RICKER = {"frequency": 4.0, "delay": 0.4, "amplitude": 1.0}  # Hz, s, m/s²
@@ -39,7 +40,9 @@ SAMPLE = 2e-3  # s between velocity samples; accelerations by central difference
 MODES = 12
 # The soil's element radii (m) and the link gap tolerance (m), which joins the footings to the clay
 # under and beside them.
-GRAVEL_RADIUS, CLAY_RADIUS, GAP = 0.5, 0.25, 0.5
+GRAVEL_RADIUS, CLAY_RADIUS, GAP = 0.25, 0.25, 0.5
+BASE = GRAVEL_RADIUS  # m: the held bottom row's centres; the model is rigid below them
+SIDE = 2.1 * max(GRAVEL_RADIUS, CLAY_RADIUS)  # m: the tied side columns, one element per row
 FRAME_OUTLINE = [
     [16.1, 14.167], [17.9, 14.167], [17.9, 14.767], [17.3, 14.767], [17.3, 18.15], [22.7, 18.15],
     [22.7, 14.767], [22.1, 14.767], [22.1, 14.167], [23.9, 14.167], [23.9, 14.767], [23.3, 14.767],
@@ -77,9 +80,9 @@ def model_case(loading: str = "ricker") -> dict:
             {"name": "frame", "material": "concrete", "packing": "hexagonal", "polygon": FRAME_OUTLINE, "radius": 0.1},
         ],
         "group": [
-            {"name": "base", "box": [-1.0, -1.0, WIDTH + 1, 0.6]},
-            {"name": "left", "box": [-1.0, 0.6, 1.05, TOP]},
-            {"name": "right", "box": [WIDTH - 1.05, 0.6, WIDTH + 1, TOP]},
+            {"name": "base", "box": [-1.0, -1.0, WIDTH + 1, 1.2 * BASE]},
+            {"name": "left", "box": [-1.0, 1.2 * BASE, SIDE, TOP]},
+            {"name": "right", "box": [WIDTH - SIDE, 1.2 * BASE, WIDTH + 1, TOP]},
             {"name": "beam", "region": "frame", "box": list(BEAM)},
             {"name": "footings", "region": "frame", "box": [16.0, 14.0, 24.0, 14.8]},
         ],
