@@ -25,6 +25,7 @@ fn hexagonal_block() -> Model {
         cohesion: 1e12,
         tensile_strength: 1e12,
         damping_ratio: 0.0,
+        crushing: None,
     };
     let mut model = Model::new(vec![m]);
     for (d, a) in discs.iter().zip(areas) {
