@@ -142,6 +142,8 @@ pub struct Simulation {
     pub ties: Vec<[u32; 2]>,
     /// Set with [`Self::set_gravity`] or [`Self::ramp_gravity`] so the energy books stay balanced.
     pub gravity: Vec2,
+    /// [x_min, z_min, x_max, z_max]: an element outside stops the run (`domain_of`).
+    pub domain: [f64; 4],
     /// A gravity ramp in progress: start time, duration, full gravity.
     gravity_ramp: Option<(f64, f64, Vec2)>,
     /// `false` holds off link breaking: failed links are not reported to the model.
@@ -189,6 +191,7 @@ impl Simulation {
         if conditions.len() >= NO_BC as usize {
             return Err(Error::input("bc", conditions.len(), "too many boundary conditions"));
         }
+        let domain = domain_of(&model);
         let mut sim = Simulation {
             model,
             laws,
@@ -197,6 +200,7 @@ impl Simulation {
             free_field: Vec::new(),
             loads: Vec::new(),
             ties: Vec::new(),
+            domain,
             gravity,
             gravity_ramp: None,
             breakage: true,
@@ -596,10 +600,12 @@ impl Simulation {
     fn check_stability(&self) -> Result<()> {
         let e = &self.model.elements;
         let dt = self.dt;
+        let [x0, z0, x1, z1] = self.domain;
+        let outside = |p: Vec2| !(p[0] >= x0 && p[0] <= x1 && p[1] >= z0 && p[1] <= z1);
         let bad = |i: usize| {
             let (p, v) = (e.position[i], e.velocity[i]);
             let finite = p[0].is_finite() && p[1].is_finite() && v[0].is_finite() && v[1].is_finite() && e.angular_velocity[i].is_finite();
-            !finite || (v[0] * v[0] + v[1] * v[1]) * dt * dt > e.radius[i] * e.radius[i]
+            !finite || (v[0] * v[0] + v[1] * v[1]) * dt * dt > e.radius[i] * e.radius[i] || outside(p)
         };
         // The first offending element, whatever the thread count; searched chunk by chunk, as a
         // search element by element pays for its early stop on every element.
@@ -610,9 +616,12 @@ impl Simulation {
         let v = e.velocity[i];
         let what = if !(v[0].is_finite() && v[1].is_finite() && e.position[i][0].is_finite() && e.position[i][1].is_finite() && e.angular_velocity[i].is_finite()) {
             "position or velocity is not finite".to_string()
-        } else {
+        } else if (v[0] * v[0] + v[1] * v[1]) * dt * dt > e.radius[i] * e.radius[i] {
             let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * dt;
             format!("moved {travel:.3e} m in one step, more than its radius {:.3e} m", e.radius[i])
+        } else {
+            let p = e.position[i];
+            format!("left the model's domain at ({:.4e}, {:.4e}) m: x in [{x0:.4e}, {x1:.4e}], z in [{z0:.4e}, {z1:.4e}] (the set-up's extent, walls included, grown by its size and at least 10 m on every side)", p[0], p[1])
         };
         Err(Error::Unstable { step: self.step, time: self.time, element: i, what })
     }
@@ -803,6 +812,24 @@ impl Simulation {
     }
 }
 
+/// The domain an element may not leave: the bounding box of the elements and walls at set-up,
+/// grown on every side by its larger side (at least 10 m). An element beyond it has escaped (a
+/// blow-up, or debris thrown clear): the run stops and says where, rather than letting the
+/// contact grid grow with it (LAMMPS' lost-atom check).
+fn domain_of(model: &Model) -> [f64; 4] {
+    let e = &model.elements;
+    let points = e.position.iter().copied().chain(model.walls.iter().flat_map(|w| [w.a, w.b]));
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points.filter(|p| p[0].is_finite() && p[1].is_finite()) {
+        for d in 0..2 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let grow = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(10.0);
+    [lo[0] - grow, lo[1] - grow, hi[0] + grow, hi[1] + grow]
+}
+
 /// Eigenvalues of the symmetric tridiagonal matrix with diagonal `diagonal` and off-diagonal `off`
 /// (off[i] joins rows i and i + 1), each with the first and last components of its unit
 /// eigenvector: implicit QL with shifts, carrying only those two rows of the eigenvector matrix
@@ -904,6 +931,20 @@ mod tests {
             assert!((last.abs() - norm * (m as f64 * theta).sin().abs()).abs() < 1e-12, "{j}: last {last}");
         }
     }
+    #[test]
+    fn an_element_leaving_the_domain_stops_the_run_and_says_where() {
+        let model = discs(&[[0.0, 0.0], [0.2, 0.0]], 0.1);
+        let laws = springs(&model, 1e3);
+        let mut sim = Simulation::new(model, laws, vec![], [0.0, 0.0], 1e-4).unwrap();
+        // The domain: the discs' extent (0.2 m) grown by 10 m.
+        assert_eq!(sim.domain, [-10.0, -10.0, 10.2, 10.0]);
+        sim.model.elements.position[1] = [10.19, 0.0];
+        sim.model.elements.velocity[1] = [50.0, 0.0];
+        let err = sim.run(100).unwrap_err().to_string();
+        assert!(err.contains("element 1") && err.contains("left the model's domain"), "{err}");
+        assert!(sim.step < 10, "stopped at step {}", sim.step);
+    }
+
     #[test]
     fn critical_step_of_a_long_chain_converges() {
         // 1,500 touching discs between held ends: ω_max = 2√(k/m) sin(nπ/2(n+1)). The top of this
