@@ -217,7 +217,7 @@ def test_metadata_of_a_fema_record_on_a_compliant_base(rec):
     out = resolve_motions(edge_case(spec), rec)
     (info,) = out["motions"]
     assert set(info) == {"field", "source", "rsn", "component", "record", "applied_as", "scale", "pga", "pga_g",
-                         "start", "duration", "delay", "dt", "samples", "history"}  # fmt: skip
+                         "start", "duration", "window", "delay", "dt", "samples", "history"}  # fmt: skip
     assert info["field"] == "absorbing[0].input_x_motion"
     assert info["source"] == "FEMA P695 RSN 1111 component a" and (info["rsn"], info["component"]) == (1111, "a")
     assert "Kobe" in info["record"] and "Nishi-Akashi" in info["record"]
@@ -226,6 +226,7 @@ def test_metadata_of_a_fema_record_on_a_compliant_base(rec):
     window = raw.acceleration[400:1101]
     assert info["scale"] == pytest.approx(0.3 * G / np.abs(window).max(), rel=1e-12)
     assert (info["start"], info["duration"], info["delay"], info["dt"], info["samples"]) == pytest.approx((4.0, 7.0, 0.5, 0.01, 701))
+    assert info["window"] == pytest.approx([4.0, 11.0])
     assert info["history"] == "motion_absorbing0_input_x.csv"
     json.dumps(out)  # plain data for the engine's summary.json
     incident = resolve_motions(edge_case(spec, input_kind="incident"), rec)["motions"][0]
@@ -240,6 +241,7 @@ def test_metadata_of_a_file_record_and_histories(rec, monkeypatch):
     assert fmt == "json"
     first, second = json.loads(text)["motions"]
     assert first["source"] == first["file"] == str(rec / "rec.csv") and "rsn" not in first
+    assert first["record"] == "rec.csv" and first["window"] == pytest.approx([0.0, 2.0])
     assert (first["applied_as"], first["scale"], first["pga"]) == ("velocity", 2.0, pytest.approx(2.0))
     assert (second["applied_as"], second["scale"], second["history"]) == ("acceleration", 1.0, "motion_bc1.csv")
     assert sorted(histories) == ["motion_bc0.csv", "motion_bc1.csv"]

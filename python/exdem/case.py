@@ -303,10 +303,11 @@ def _describe(spec: Mapping[str, Any], field: str, applied_as: str, m, start: fl
                     record=f"{meta.get('event', '')} {meta.get('year', '')}, {meta.get('station', '')}, {meta.get('component_name', '')}")
     else:
         path = str((base / spec["file"]).resolve())
-        info.update(source=path, file=path)
+        info.update(source=path, file=path, record=Path(path).name, component=m.component)
     delay = float(spec.get("delay", 0.0))
+    # window: the part of the record applied, [first, last] sample time on the record's own clock.
     info.update(applied_as=applied_as, scale=factor, pga=m.pga, pga_g=m.pga / G, start=start, duration=m.duration,
-                delay=delay, dt=m.dt, samples=m.npts, history=history_name(field))
+                window=[start, start + m.duration], delay=delay, dt=m.dt, samples=m.npts, history=history_name(field))
     return info
 
 

@@ -104,6 +104,27 @@ def _cmd_post(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+
+    df = run_sweep(args.sweep, args.out, scheduler=args.scheduler, workers=args.workers, threads=args.threads,
+                   host=args.host, retry_failed=args.retry_failed)  # fmt: skip
+    failed = int((df["status"] != "done").sum())
+    print(f"{len(df)} runs, {len(df) - failed} done, {failed} failed or not run: {args.out / 'results.csv'}, {args.out / 'results.parquet'}")
+    for row in df[df["status"] != "done"].head(10).itertuples():
+        print(f"  {row.key} ({row.record}): {row.status}: {row.error}")
+    return 0
+
+
+def _cmd_post_sweep(args) -> int:
+    from .ida import post_sweep
+
+    info = post_sweep(args.dir, out=args.out, edp=args.edp)
+    for line in info["lines"]:
+        print(line)
+    return 0
+
+
 EXIT_STATUSES = """exit status: 0 done; 1 `exdem verify`: a case failed; 2 input error (a bad case, record or
 option: one line `exdem: error: <field> = <value>: <rule>`); 3 the run (or the trial steps of
 `exdem check`) became unstable; 4 a file could not be read or written; 5 an internal error of exdem
@@ -164,6 +185,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--animate", action="store_true", help="also animation.gif of the VTK frames, coloured by displacement since the start")
     p.add_argument("--no-figures", action="store_true", help="write CSV only (no PNG, no crack map)")
     p.set_defaults(func=_cmd_post)
+    p = sub.add_parser("sweep", help="run a sweep of cases (records, scales, case fields) on a Dask cluster: docs/sweeps.md")
+    p.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    p.add_argument("--out", type=Path, required=True, help="output folder (runs/<key>/, results.csv, results.parquet)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:port (default: a local cluster)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes of the local cluster (default: the machine's cores)")
+    p.add_argument("--threads", type=int, default=1, help="engine threads per worker (RAYON_NUM_THREADS; default 1)")
+    p.add_argument("--host", default="127.0.0.1", help="address the local cluster binds to (default 127.0.0.1: loopback only)")
+    p.add_argument("--retry-failed", action="store_true", help="run again the runs that failed before (default: keep their record)")
+    p.set_defaults(func=_cmd_sweep)
+    p = sub.add_parser("post-sweep", help="IDA curves and a collapse fragility of a sweep's results (PNG + CSV)")
+    p.add_argument("dir", type=Path, help="the sweep's output folder (results.parquet)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: DIR/post)")
+    p.add_argument("--edp", default="peak_drift", help="demand column of the IDA curves (default peak_drift)")
+    p.set_defaults(func=_cmd_post_sweep)
     # `exdem bench ...` hands its own options to exdem.bench (listed here for the help text).
     sub.add_parser("bench", help="speed on the shared peer benchmark problem: exdem bench --help")
     argv = sys.argv[1:] if argv is None else argv
