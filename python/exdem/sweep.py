@@ -149,6 +149,7 @@ def load_sweep(path: str | Path) -> Sweep:
             raise _err("axes", axes, "must be a table of axis = [values], at least one axis")
         values = {}
         for axis, v in axes.items():
+            _check_axis(axis, v, f"axes.{axis}", base)
             if axis == "record" and isinstance(v, str):
                 v = _record_set(v, f"axes.{axis}")
             if not isinstance(v, list) or not v:
@@ -164,11 +165,13 @@ def load_sweep(path: str | Path) -> Sweep:
         for k, r in enumerate(table):
             if not r:
                 raise _err(f"run[{k}]", r, "an empty run; give at least one axis value")
+            for a, x in r.items():
+                _check_axis(a, x, f"run[{k}].{a}", base)
             runs.append({a: _check_value(a, x, f"run[{k}].{a}", base, base_dir, fields) for a, x in r.items()})
             names += [a for a in r if a not in names]
     given = [a for a in INTENSITY_AXES if a in names]
     if len(given) > 1:
-        raise _err(f"axes.{given[1]}", given[1], f"give one intensity axis (scale, pga or sa), not {' and '.join(given)}")
+        raise InputError(f"axes.{given[1]}: give one intensity axis (scale, pga or sa); this sweep also has {given[0]}")
     _check_intensity(intensity, given[0] if given else None)
     _check_edp(edp, base)
     if "record" in names and not fields:
@@ -228,11 +231,22 @@ def _check_value(axis: str, value: Any, where: str, base: dict, base_dir: Path, 
         if not any(isinstance(r, dict) and r.get("packing") == "random" for r in base.get("region", [])):
             raise _err(where, value, "the base case has no random packing (region with packing = \"random\") whose seed it could set")
         return value
-    if "." not in axis and "[" not in axis:
-        known = ("record", "scale", "pga", "sa", "seed", "a dotted case path such as material[0].E")
-        raise _unknown(where.rsplit(".", 1)[0], axis, value, known)
-    _resolve_path(base, axis, where)  # the path must exist in the base case (its last key may be new)
     return value
+
+
+AXIS_NAMES = ("record", "scale", "pga", "sa", "seed", "a dotted case path such as material[0].E")
+
+
+def _check_axis(axis: str, values: Any, where: str, base: dict) -> None:
+    """An axis name: one of AXIS_NAMES or a path that exists in the base case (its last key may
+    be new)."""
+    if axis in AXIS_NAMES[:-1]:
+        return
+    if "." not in axis and "[" not in axis:
+        close = difflib.get_close_matches(axis, AXIS_NAMES[:-1], n=1, cutoff=0.6)
+        hint = f"did you mean `{close[0]}`?" if close else f"an axis is one of {', '.join(AXIS_NAMES)}"
+        raise _err(where, values, f"unknown key; {hint}")
+    _resolve_path(base, axis, where, values)
 
 
 def _record(value: Any, where: str, base_dir: Path) -> dict:
@@ -274,12 +288,12 @@ def _check_intensity(intensity: dict, axis: str | None) -> None:
     if "period" in intensity and not (_is_number(intensity["period"]) and intensity["period"] > 0):
         raise _err("intensity.period", intensity["period"], "must be the period T1 in s, > 0")
     if axis == "sa" and "period" not in intensity:
-        raise _err("axes.sa", "sa", "an Sa(T1) axis needs [intensity] period = T1 (s)")
+        raise InputError("intensity.period = (missing): the sa axis (Sa(T1)) needs the period T1 in s")
     if "normalise" in intensity:
         if intensity["normalise"] != "fema_p695":
             raise _err("intensity.normalise", intensity["normalise"], 'must be "fema_p695" (PGV normalisation, set median Sa(T) to the target)')
         if axis != "sa":
-            raise _err("intensity.normalise", "fema_p695", "scales the set's median Sa(T): needs an sa axis")
+            raise InputError('intensity.normalise = "fema_p695": scales the set\'s median Sa(T) to each target: needs an sa axis')
     if "mce" in intensity:
         from .motion import parse_pga
 
@@ -317,7 +331,7 @@ def _path_parts(path: str, where: str) -> list:
     return parts
 
 
-def _resolve_path(case: dict, path: str, where: str) -> tuple[Any, Any]:
+def _resolve_path(case: dict, path: str, where: str, value: Any = None) -> tuple[Any, Any]:
     """``(container, key)`` of a dotted path: ``material[0].E``, ``material.pier.E`` (a list of
     tables entered by an entry's ``name``), ``stage[1].duration``."""
     parts = _path_parts(path, where)
@@ -330,17 +344,17 @@ def _resolve_path(case: dict, path: str, where: str) -> tuple[Any, Any]:
                 hits = [i for i, v in enumerate(node) if isinstance(v, dict) and v.get("name") == part]
                 if not hits:
                     names = [str(v.get("name")) for v in node if isinstance(v, dict)]
-                    raise _err(where, path, f"{seen} has no entry named {part!r} (names: {', '.join(names)})")
+                    raise _err(where, value, f"{seen} has no entry named {part!r} (names: {', '.join(names)})")
                 part = hits[0]
             if not 0 <= part < len(node):
-                raise _err(where, path, f"{seen} has {len(node)} entries; index {part} is outside")
+                raise _err(where, value, f"{seen} has {len(node)} entries; index {part} is outside")
         elif isinstance(node, dict):
             if isinstance(part, int):
-                raise _err(where, path, f"{seen} is a table, not a list; use its key")
+                raise _err(where, value, f"{seen} is a table, not a list; use its key")
             if part not in node and not last:
-                raise _err(where, path, f"{seen} has no key {part!r}")
+                raise _err(where, value, f"{seen} has no key {part!r}")
         else:
-            raise _err(where, path, f"{seen} is a value, not a table or list")
+            raise _err(where, value, f"{seen} is a value, not a table or list")
         if last:
             return node, part
         node = node[part]
@@ -348,7 +362,7 @@ def _resolve_path(case: dict, path: str, where: str) -> tuple[Any, Any]:
 
 
 def set_path(case: dict, path: str, value: Any, where: str = "axis") -> None:
-    container, key = _resolve_path(case, path, where)
+    container, key = _resolve_path(case, path, where, value)
     container[key] = value
 
 
@@ -758,7 +772,11 @@ def run_sweep(
                 say.dashboard(c)
                 lost = _submit_all(c, todo, sweep, runs_dir, threads, say)
         say.finish()
-        return write_results(out, runs, lost)
+        for stale in runs_dir.glob(".tmp-*"):  # attempts of workers that died (their runs were redone)
+            shutil.rmtree(stale, ignore_errors=True)
+        df = write_results(out, runs, lost)
+        df.attrs["submitted"] = len(todo)
+        return df
 
 
 def _remove(folder: Path) -> None:
