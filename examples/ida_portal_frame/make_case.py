@@ -20,7 +20,7 @@ TAIL = 2.0  # s of free vibration after the record (residual drift)
 # The base spec every record takes its processing from (the sweep replaces source and window).
 MOTION = f'{{ fema_p695 = 953, component = "a", start = 0.0, duration = 10.0, scale = 1.0, delay = {GRAVITY} }}'
 # Spectral intensities S_T (the set's median Sa(T) after normalisation), in g.
-INTENSITIES = [0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0]
+INTENSITIES = [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0]
 
 
 def case_text() -> str:

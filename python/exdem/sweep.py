@@ -840,7 +840,11 @@ def _submit_all(client, todo: list[Run], sweep: Sweep, runs_dir: Path, threads: 
             running = sum(min(len(v), threads_of.get(w, 1)) for w, v in client.processing().items())
         except Exception:  # noqa: BLE001 - a display only
             running = None
-        say.update(running)
+        try:
+            slots = sum(client.nthreads().values())
+        except Exception:  # noqa: BLE001
+            slots = 1
+        say.update(running, slots)
     return lost
 
 
@@ -856,6 +860,7 @@ class _Progress:
         self.last = 0.0
         self.tty = sys.stderr.isatty()
         self.running = 0
+        self.last_done = self.t0
         if enabled:
             print(f"sweep: {total} runs, {skipped} finished before, {total - skipped} to run", file=sys.stderr, flush=True)
 
@@ -867,12 +872,13 @@ class _Progress:
         print(f"sweep: scheduler {where}, {len(client.nthreads())} workers" + (f", dashboard {link}" if link else " (no dashboard: bokeh is not installed)"), file=sys.stderr, flush=True)
 
     def finished(self, failed: bool, wall) -> None:
+        self.last_done = time.monotonic()
         self.done += 1
         self.failed += failed
         if wall:
             self.walls.append(wall)
 
-    def update(self, running) -> None:
+    def update(self, running, slots: int = 1) -> None:
         self.running = running if running is not None else self.running
         now = time.monotonic()
         if not self.enabled or now - self.last < (0.5 if self.tty else 10.0):
@@ -880,9 +886,10 @@ class _Progress:
         self.last = now
         left = self.total - self.skipped - self.done
         eta = ""
-        if self.done and left:
-            per = (now - self.t0) / self.done
-            eta = f", ETA {_hms(per * left)}"
+        if self.walls and left:
+            # Rounds of `slots` runs of the mean wall time, less what the current round has run.
+            rounds = math.ceil(left / max(1, slots))
+            eta = f", ETA {_hms(max(0.0, float(np.mean(self.walls)) * rounds - (now - self.last_done)))}"
         line = f"sweep: {self.skipped + self.done}/{self.total} done ({self.failed} failed), {self.running} running, {left} left{eta}"
         print(("\r" + line + "\x1b[K") if self.tty else line, end="" if self.tty else "\n", file=sys.stderr, flush=True)
 
