@@ -39,7 +39,14 @@ from . import _core
 from .case import load_case, prepare_case
 
 
-def run(case: str | Path | Mapping[str, Any], out: str | Path, progress: bool = True) -> dict:
+def run(
+    case: str | Path | Mapping[str, Any] | None,
+    out: str | Path,
+    progress: bool = True,
+    *,
+    checkpoint_every: float | None = None,
+    resume: bool = False,
+) -> dict:
     """Run every stage of ``case`` and write results into ``out``; returns the summary dict.
 
     Writes ``elements.pvd`` + ``vtk/frame_*.vtp`` (ParaView), ``energy.csv``,
@@ -47,12 +54,32 @@ def run(case: str | Path | Mapping[str, Any], out: str | Path, progress: bool = 
     :func:`exdem.plots.crack_map`) and ``summary.json`` (with ``motions``: each ground motion's
     source, scale and PGA). Each ground motion of the case is written, before the run, as
     ``motion_<field>.csv`` (``time,acceleration``: model time in s, the delay included, and m/s²).
+
+    ``checkpoint_every`` (simulated seconds): keep ``out/checkpoint.bin`` with the whole state
+    of the run, replaced atomically every so often (docs/checkpoint.md). ``resume=True``: go on
+    from that checkpoint, so that every output ends as the uninterrupted run's would (the
+    summary returned has ``resumed_from``: the checkpoint's step and time). With ``case`` None
+    the checkpoint must exist; with a case it must be that case's (else an InputError), and
+    without a checkpoint the case runs from the start.
     """
-    text, fmt, histories = prepare_case(case)
     out = Path(out)
+    every = None if checkpoint_every is None else _real("checkpoint_every", checkpoint_every)
+    if resume and case is None:
+        return _core.resume_run(str(out), progress=progress, checkpoint_every=every)
+    if case is None:
+        raise _core.InputError("case = None: give a case, or resume=True to go on from out/checkpoint.bin")
+    text, fmt, histories = prepare_case(case)
+    if resume and (out / "checkpoint.bin").is_file():
+        saved_text = _core.checkpoint_info(str(out))[0]
+        if saved_text != text:
+            raise _core.InputError(
+                f"resume = {out / 'checkpoint.bin'}: the checkpoint is of another case (or of this one before it changed); "
+                "run without resume to start afresh"
+            )
+        return _core.resume_run(str(out), progress=progress, checkpoint_every=every)
     out.mkdir(parents=True, exist_ok=True)
     _write_motion_histories(out, histories)
-    return _core.run_case(text, str(out), format=fmt, progress=progress)
+    return _core.run_case(text, str(out), format=fmt, progress=progress, checkpoint_every=every)
 
 
 def _write_motion_histories(out: Path, histories: dict) -> None:
@@ -101,6 +128,11 @@ def verify(ids: Iterable[str] = ()) -> list[dict]:
     return results
 
 
+def _from_state(state: bytes) -> "Simulation":
+    """Unpickle a :class:`Simulation` (see ``Simulation.__reduce__``)."""
+    return Simulation._wrap(_core.Simulation.from_state(state, "pickled Simulation"))
+
+
 def _short(value) -> str:
     text = repr(value)
     return text if len(text) <= 60 else f"{text[:57]}..."
@@ -147,6 +179,32 @@ class Simulation:
         text, fmt = load_case(case)
         self._core_sim = _core.Simulation(text, format=fmt)
         self._thread = threading.get_ident()
+
+    @classmethod
+    def _wrap(cls, core_sim) -> "Simulation":
+        sim = cls.__new__(cls)
+        sim._core_sim = core_sim
+        sim._thread = threading.get_ident()
+        return sim
+
+    def save(self, path: str | Path) -> int:
+        """Write the whole state (model, every law's link, crack, bar and contact state, time,
+        step, damping and energy sums) to ``path``, atomically; returns its size in bytes.
+        :meth:`load` gives back a simulation that steps on bit for bit as this one would. The
+        file is the checkpoint format of ``exdem run --checkpoint-every`` (docs/checkpoint.md)."""
+        return self._sim.save(str(path))
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Simulation":
+        """A simulation from a file written by :meth:`save`, or from a run's ``checkpoint.bin``
+        (the model as it was there). A file of another exdem version, or a truncated or corrupt
+        one, raises :class:`exdem.InputError`."""
+        return cls._wrap(_core.Simulation.load(str(path)))
+
+    def __reduce__(self):
+        # Pickling (and copy.deepcopy) carries the same bytes as save(); the copy belongs to the
+        # thread that unpickles it.
+        return (_from_state, (bytes(self._sim.state()),))
 
     @property
     def _sim(self):

@@ -23,7 +23,17 @@ def _finite(x):
 
 def _cmd_run(args) -> int:
     # The engine draws a bar on a terminal and prints a plain progress line every 10 s otherwise.
-    summary = run(args.case, args.out, progress=True)
+    if args.resume is not None:
+        if args.case is not None or args.out is not None:
+            raise InputError(f"--resume = {args.resume}: give either CASE --out DIR or --resume DIR (the checkpoint holds the case), not both")
+        args.out = args.resume
+        summary = run(None, args.resume, progress=True, checkpoint_every=args.checkpoint_every, resume=True)
+        r = summary["resumed_from"]
+        print(f"resumed {args.resume} from its checkpoint at step {r['step']} (t = {r['time']:.6g} s)")
+    elif args.case is None or args.out is None:
+        raise InputError("run: give a case and --out DIR (exdem run CASE.toml --out DIR), or --resume DIR")
+    else:
+        summary = run(args.case, args.out, progress=True, checkpoint_every=args.checkpoint_every)
     for s in summary["stages"]:
         if s.get("equilibrium"):
             print(f"stage {s['name']}: until_unbalanced = {s['until_unbalanced']:g} {s['equilibrium']} (unbalanced ratio {s['unbalanced_ratio']:.2e} after {s['steps']} steps)")
@@ -155,8 +165,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", action="version", version=f"exdem {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run every stage of a case file")
-    p.add_argument("case", type=Path)
-    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("case", type=Path, nargs="?", help="case file (not with --resume)")
+    p.add_argument("--out", type=Path, help="output folder (required with a case)")
+    p.add_argument("--checkpoint-every", type=float, metavar="T",
+                   help="keep OUT/checkpoint.bin, the whole state of the run, replaced every T simulated seconds (docs/checkpoint.md)")
+    p.add_argument("--resume", type=Path, metavar="DIR",
+                   help="go on from DIR/checkpoint.bin of a run that was stopped; its outputs end as the uninterrupted run's")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("check", help="validate a case file and print the model summary")
     p.add_argument("case", type=Path)

@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 
 /// A scalar function of time.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum TimeFunction {
     Constant(f64),
     /// Piecewise linear through (time, value); held constant outside the table.
@@ -65,7 +65,7 @@ impl TimeFunction {
 /// An applied force on a group: `force` (N, the total over the group in the model depth) times
 /// f(t), shared among the group's elements in proportion to their tributary areas. It acts on
 /// free dofs only (a prescribed dof's reaction takes it) and its work is booked as input.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Load {
     pub group: String,
     pub elements: Vec<u32>,
@@ -91,7 +91,7 @@ impl Load {
     }
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Prescription {
     Fixed,
     Velocity(TimeFunction),
@@ -120,7 +120,7 @@ pub fn prescribed_velocity(old: f64, h: f64, (is_velocity, value): (bool, f64)) 
 }
 
 /// One prescription on some degrees of freedom (`model::dof` bits) of a set of elements.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BoundaryCondition {
     pub group: String,
     pub elements: Vec<u32>,
@@ -132,7 +132,7 @@ pub struct BoundaryCondition {
 /// x or z: viscous dashpots ρV_p (normal) and ρV_s (tangential) per unit length and depth, driven by
 /// a free-field velocity so that the incident wave enters while the outgoing one leaves:
 /// F = c (v_ff − v) per dof, with v_ff the outcrop velocity (twice the incident wave's).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AbsorbingBoundary {
     pub group: String,
     pub elements: Vec<u32>,

@@ -850,7 +850,7 @@ impl CaseFile {
 }
 
 /// A stage ready to run.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Stage {
     pub name: String,
     pub steps: u64,
@@ -865,7 +865,7 @@ pub struct Stage {
 }
 
 /// A sensor: a weighted mean of some elements' motion and fields.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Sensor {
     pub name: String,
     pub elements: Vec<u32>,
@@ -903,6 +903,7 @@ fn point_weights(e: &crate::model::Elements, p: [f64; 2]) -> (Vec<u32>, Vec<f64>
 }
 
 /// Everything a run needs, built and checked from a case file.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Prepared {
     pub title: String,
     pub sim: Simulation,
@@ -917,6 +918,7 @@ pub struct Prepared {
     pub regions: Vec<(String, packing::PackingStats)>,
     /// The names behind the `region` codes of the outputs: regions, members, then bars.
     pub region_names: Vec<String>,
+    #[serde(with = "crate::checkpoint::json_text")]
     pub motions: Vec<serde_json::Value>,
 }
 

@@ -71,7 +71,7 @@ pub fn wall_distance(wall: &Wall, p: Vec2) -> f64 {
 }
 
 /// Candidate disc–disc and disc–wall pairs, valid until an element moves more than skin/2.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct VerletList {
     pub skin: f64,
     pub pairs: Vec<[u32; 2]>,

@@ -19,7 +19,7 @@ use crate::model::{dof, Model};
 use crate::simulation::{damped_velocity, Damping};
 
 /// How the column's base node moves along one axis: as the side's lowest element does.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum BaseDof {
     Prescribed(Prescription),
     /// A Lysmer–Kuhlemeyer dashpot (impedance ρV, N s/m³) driven by the outcrop velocity.
@@ -29,7 +29,7 @@ pub enum BaseDof {
 /// A 1-D column of lumped masses at the heights of a side, per unit area of the side: its
 /// horizontal motion is carried by the shear modulus G, its vertical one by the P-wave modulus M
 /// (a laterally confined column), integrated by leapfrog with the model's damping.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FreeFieldColumn {
     /// Node heights, increasing.
     pub z: Vec<f64>,
@@ -213,7 +213,7 @@ impl FreeFieldColumn {
 }
 
 /// One lateral side of the model coupled to its free-field column.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FreeFieldBoundary {
     pub group: String,
     /// Outward normal of the side along x: −1 (left side) or +1 (right side).

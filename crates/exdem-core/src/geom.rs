@@ -29,7 +29,7 @@ pub fn perp(n: Vec2) -> Vec2 {
 }
 
 /// A rigid segment wall: infinite mass, optionally translating at a constant velocity.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     pub name: String,
     pub a: Vec2,

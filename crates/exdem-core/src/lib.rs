@@ -19,6 +19,7 @@ pub mod output;
 pub mod packing;
 pub mod power;
 pub mod case;
+pub mod checkpoint;
 pub mod run;
 pub mod simulation;
 pub mod statics;

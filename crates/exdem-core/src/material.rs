@@ -3,13 +3,13 @@
 use crate::error::{Error, Result};
 
 /// Whether the 2-D model is a slice of an infinitely deep body (plane strain) or a thin plate (plane stress).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Plane {
     Strain,
     Stress,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
     pub name: String,
     /// Young's modulus E (Pa).
@@ -39,7 +39,7 @@ pub struct Material {
 ///
 /// with h the element's size (the crack band √A_i), so that the energy dissipated in the
 /// softening branch is G_c per unit area of the crushed band whatever the element size.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Crushing {
     /// f_c (Pa, > 0).
     pub strength: f64,

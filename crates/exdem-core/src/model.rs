@@ -12,7 +12,7 @@ pub mod dof {
 }
 
 /// Rigid discs of unit depth, one entry per element in every array.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Elements {
     /// Reference centre X_i (m).
     pub reference: Vec<Vec2>,
@@ -71,7 +71,7 @@ impl Elements {
 }
 
 /// Named sets of elements, for boundary conditions and sensors.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Groups {
     pub names: Vec<String>,
     pub members: Vec<Vec<u32>>,
@@ -97,7 +97,7 @@ impl Groups {
 }
 
 /// State of a link between two elements (used by the continuum laws).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[repr(u8)]
 pub enum LinkState {
     Intact = 0,
@@ -106,7 +106,7 @@ pub enum LinkState {
 }
 
 /// Why a link broke.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[repr(u8)]
 pub enum FailureMode {
     Tension = 1,
@@ -115,7 +115,7 @@ pub enum FailureMode {
 
 /// Links between neighbouring elements made at set-up, in CSR form: the neighbours of element i are
 /// `neighbour[offset[i]..offset[i+1]]`, and `link[k]` is the index of that pair in the pair arrays.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Links {
     /// Pairs (i, j), i < j, sorted.
     pub pairs: Vec<[u32; 2]>,
@@ -223,7 +223,7 @@ impl Links {
 }
 
 /// Everything that describes the physical system (no law state, no integrator state).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Model {
     /// Out-of-plane depth l (m); 1 by default.
     pub depth: f64,

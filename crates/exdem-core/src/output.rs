@@ -350,6 +350,17 @@ impl PvdSeries {
         }
     }
 
+    /// A series that already lists `entries` (a resumed run's frames so far); writes nothing
+    /// until the next [`PvdSeries::add`].
+    pub fn with_entries(pvd_path: &Path, entries: Vec<(f64, String)>) -> PvdSeries {
+        PvdSeries { path: pvd_path.to_path_buf(), entries }
+    }
+
+    /// The frames listed so far: (time, file).
+    pub fn entries(&self) -> &[(f64, String)] {
+        &self.entries
+    }
+
     /// `file` is relative to the pvd's folder.
     ///
     /// A non-finite time or an unwritable file name gives `InvalidInput` and adds nothing.
@@ -388,6 +399,8 @@ impl PvdSeries {
 pub struct CsvHistory {
     out: BufWriter<File>,
     columns: usize,
+    /// Bytes written so far, header included: the length a checkpoint records.
+    written: u64,
 }
 
 impl CsvHistory {
@@ -404,18 +417,52 @@ impl CsvHistory {
         remove_file_or_link(path)?;
         let file = OpenOptions::new().write(true).create_new(true).open(path)?;
         let mut out = BufWriter::new(file);
-        for (i, name) in header.iter().enumerate() {
-            if i > 0 {
-                out.write_all(b",")?;
-            }
-            out.write_all(csv_quoted(name).as_bytes())?;
-        }
-        out.write_all(b"\n")?;
+        let text = header.iter().map(|name| csv_quoted(name)).collect::<Vec<_>>().join(",") + "\n";
+        out.write_all(text.as_bytes())?;
         out.flush()?;
         Ok(CsvHistory {
             out,
             columns: header.len(),
+            written: text.len() as u64,
         })
+    }
+
+    /// Reopens a history that a checkpoint left at `length` bytes, for appending: the rows
+    /// written after the checkpoint (by a run that was then killed) are cut off, so they are not
+    /// written twice. A link is refused, never written through; so is a file shorter than `length`.
+    pub fn resume(path: &Path, columns: usize, length: u64) -> io::Result<CsvHistory> {
+        let meta = fs::symlink_metadata(path)?;
+        if !meta.file_type().is_file() {
+            return Err(invalid_input(format!("{} is not a regular file", path.display())));
+        }
+        if meta.len() < length {
+            return Err(invalid_input(format!(
+                "{} holds {} bytes, fewer than the {length} it had at the checkpoint: it was changed since",
+                path.display(),
+                meta.len()
+            )));
+        }
+        let file = OpenOptions::new().write(true).open(path)?;
+        file.set_len(length)?;
+        let mut out = BufWriter::new(file);
+        io::Seek::seek(&mut out, io::SeekFrom::End(0))?;
+        Ok(CsvHistory { out, columns, written: length })
+    }
+
+    /// Bytes written so far, header included.
+    pub fn len(&self) -> u64 {
+        self.written
+    }
+
+    /// Whether nothing, not even the header, has been written (never, once created).
+    pub fn is_empty(&self) -> bool {
+        self.written == 0
+    }
+
+    /// Flush and sync to disk: a checkpoint that records [`Self::len`] is written after this.
+    pub fn sync(&mut self) -> io::Result<()> {
+        self.out.flush()?;
+        self.out.get_ref().sync_data()
     }
 
     /// `values` must have one entry per header column (`InvalidInput` otherwise).
@@ -427,13 +474,16 @@ impl CsvHistory {
                 self.columns
             )));
         }
+        let mut text = String::new();
         for (i, value) in values.iter().enumerate() {
             if i > 0 {
-                self.out.write_all(b",")?;
+                text.push(',');
             }
-            self.out.write_all(format_f64(*value).as_bytes())?;
+            text.push_str(&format_f64(*value));
         }
-        self.out.write_all(b"\n")?;
+        text.push('\n');
+        self.out.write_all(text.as_bytes())?;
+        self.written += text.len() as u64;
         self.out.flush()
     }
 }

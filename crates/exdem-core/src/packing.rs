@@ -805,7 +805,7 @@ fn clip(poly: &mut Vec<[f64; 2]>, out: &mut Vec<[f64; 2]>, n: [f64; 2], c: f64) 
     std::mem::swap(poly, out);
 }
 
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PackingStats {
     pub count: usize,
     pub porosity: f64,

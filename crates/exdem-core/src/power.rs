@@ -7,7 +7,7 @@ use crate::geom::{norm, sub, Vec2};
 use crate::model::{Elements, Model};
 
 /// The face between the two power cells of a link's elements; length 0 when they do not touch.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Face {
     pub length: f64,
     pub midpoint: Vec2,

@@ -19,6 +19,89 @@ pub struct RunOptions {
     pub progress: bool,
     /// The case text, hashed into the summary.
     pub case_text: String,
+    /// Simulated seconds between checkpoints (`out_dir/checkpoint.bin`, replaced each time);
+    /// `None`: no checkpoints (on a resumed run: the interval the checkpoint was written with).
+    pub checkpoint_every: Option<f64>,
+}
+
+impl RunOptions {
+    pub fn new(out_dir: PathBuf, progress: bool, case_text: String) -> RunOptions {
+        RunOptions { out_dir, progress, case_text, checkpoint_every: None }
+    }
+}
+
+/// The checkpoint of a run, in its output folder.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+/// Where a run stands between two steps, beyond the state of the model: the stage and step
+/// within it, the output counters and the histories' filter state and lengths.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Cursor {
+    /// The stage in progress, the next step within it (1-based) and the run's step when it began.
+    stage: usize,
+    next_step: u64,
+    stage_first_step: u64,
+    equilibrium: Option<bool>,
+    #[serde(with = "crate::checkpoint::json_text")]
+    stage_reports: Vec<serde_json::Value>,
+    warnings: Vec<String>,
+    frame: usize,
+    frames: Vec<(f64, String)>,
+    origin: f64,
+    progress_position: u64,
+    /// Steps between checkpoints.
+    checkpoint_steps: u64,
+    histories: HistoryState,
+}
+
+/// The part of [`Histories`] that is state: the filter's samples and waiting rows, and the
+/// length of each file when the checkpoint was written.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct HistoryState {
+    last: Option<(f64, Vec<[f64; 2]>)>,
+    samples: std::collections::VecDeque<(u64, Vec<[f64; 2]>)>,
+    pending: std::collections::VecDeque<(u64, Vec<Vec<f64>>)>,
+    energy_bytes: u64,
+    sensor_bytes: Vec<u64>,
+}
+
+/// A checkpoint as written (borrowing the running state): the case text, the model with all its
+/// state and, for a run, where the run stands (`None`: a model saved from Python) …
+#[derive(serde::Serialize)]
+pub struct CheckpointRef<'a> {
+    pub case_text: &'a str,
+    pub prepared: &'a Prepared,
+    cursor: Option<&'a Cursor>,
+}
+
+impl<'a> CheckpointRef<'a> {
+    /// A model's state, outside a run.
+    pub fn model(case_text: &'a str, prepared: &'a Prepared) -> CheckpointRef<'a> {
+        CheckpointRef { case_text, prepared, cursor: None }
+    }
+}
+
+/// … and as read back (the same fields, owned).
+#[derive(serde::Deserialize)]
+pub struct Checkpoint {
+    pub case_text: String,
+    pub prepared: Prepared,
+    cursor: Option<Cursor>,
+}
+
+impl Checkpoint {
+    /// Whether it was written by a run (and so can be resumed), not by `Simulation.save`.
+    pub fn is_run(&self) -> bool {
+        self.cursor.is_some()
+    }
+}
+
+/// Steps between checkpoints for `every` simulated seconds (at least one step).
+fn checkpoint_steps(every: f64, dt: f64) -> Result<u64> {
+    if !(every.is_finite() && every > 0.0) {
+        return Err(Error::input("checkpoint_every", every, "must be a finite number of simulated seconds > 0"));
+    }
+    Ok((every / dt).round().clamp(1.0, u64::MAX as f64) as u64)
 }
 
 const SENSOR_COLUMNS: [&str; 8] = ["time", "ux", "uz", "vx", "vz", "ax", "az", "rot"];
@@ -114,6 +197,20 @@ impl Histories {
             })
             .collect();
         Histories { energy, sensors, paths, every, half, kernel, last: None, samples: Default::default(), pending: Default::default() }
+    }
+
+    fn state(&mut self) -> Result<HistoryState> {
+        self.energy.sync().map_err(|e| io(Path::new("energy.csv"), e))?;
+        for (h, path) in self.sensors.iter_mut().zip(&self.paths) {
+            h.sync().map_err(|e| io(path, e))?;
+        }
+        Ok(HistoryState {
+            last: self.last.clone(),
+            samples: self.samples.clone(),
+            pending: self.pending.clone(),
+            energy_bytes: self.energy.len(),
+            sensor_bytes: self.sensors.iter().map(|h| h.len()).collect(),
+        })
     }
 
     /// Called after every step (and once before the first): sample, write rows that are due.
@@ -213,19 +310,29 @@ impl Histories {
     }
 }
 
-/// The energy history and one per sensor, created afresh in `out`.
-fn open_histories(p: &Prepared, out: &Path) -> Result<Histories> {
+/// The energy history and one per sensor, created afresh in `out`, or (`resume`) reopened at
+/// the lengths a checkpoint recorded, with the filter state it held.
+fn open_histories(p: &Prepared, out: &Path, resume: Option<HistoryState>) -> Result<Histories> {
+    let open = |path: &Path, columns: &[&str], length: Option<u64>| match length {
+        None => CsvHistory::create(path, columns),
+        Some(length) => CsvHistory::resume(path, columns.len(), length),
+    }
+    .map_err(|e| io(path, e));
     let path = out.join("energy.csv");
-    let energy = CsvHistory::create(&path, &ENERGY_COLUMNS).map_err(|e| io(&path, e))?;
+    let energy = open(&path, &ENERGY_COLUMNS, resume.as_ref().map(|r| r.energy_bytes))?;
     // Sensors record the motion and every per-element field the laws provide (strain, stress, …).
     let field_names: Vec<String> = p.sim.element_fields().into_iter().map(|(n, _)| n).collect();
     let columns: Vec<&str> = SENSOR_COLUMNS.iter().copied().chain(field_names.iter().map(|n| n.as_str())).collect();
     let mut sensors = Vec::new();
-    for s in &p.sensors {
+    for (k, s) in p.sensors.iter().enumerate() {
         let path = out.join(format!("sensor_{}.csv", s.name));
-        sensors.push((CsvHistory::create(&path, &columns).map_err(|e| io(&path, e))?, path));
+        sensors.push((open(&path, &columns, resume.as_ref().map(|r| r.sensor_bytes[k]))?, path));
     }
-    Ok(Histories::new(energy, sensors, p.history_every))
+    let mut hist = Histories::new(energy, sensors, p.history_every);
+    if let Some(r) = resume {
+        (hist.last, hist.samples, hist.pending) = (r.last, r.samples, r.pending);
+    }
+    Ok(hist)
 }
 
 fn energy_json(e: &Energy) -> serde_json::Value {
@@ -277,7 +384,7 @@ fn clear_previous_run(out: &Path) -> Result<()> {
         if in_vtk {
             name.starts_with("frame_") && name.ends_with(".vtp")
         } else {
-            matches!(name, "elements.pvd" | "energy.csv" | "summary.json" | "elements_final.csv" | "links_final.csv")
+            matches!(name, "elements.pvd" | "energy.csv" | "summary.json" | "elements_final.csv" | "links_final.csv" | CHECKPOINT)
                 || (name.starts_with("sensor_") && name.ends_with(".csv"))
         }
     };
@@ -288,6 +395,20 @@ fn clear_previous_run(out: &Path) -> Result<()> {
             if entry.file_type().is_ok_and(|t| t.is_file()) && name.to_str().is_some_and(|n| ours(n, in_vtk)) {
                 std::fs::remove_file(entry.path()).map_err(|e| io(&entry.path(), e))?;
             }
+        }
+    }
+    Ok(())
+}
+
+/// Remove the frames numbered `first` and on: those a killed run wrote after its checkpoint,
+/// which the resumed run writes again (one beyond its own last would otherwise be left over).
+fn clear_frames_from(vtk_dir: &Path, first: usize) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(vtk_dir) else { return Ok(()) };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let number = name.to_str().and_then(|n| n.strip_prefix("frame_")?.strip_suffix(".vtp")?.parse::<usize>().ok());
+        if number.is_some_and(|k| k >= first) && entry.file_type().is_ok_and(|t| t.is_file()) {
+            std::fs::remove_file(entry.path()).map_err(|e| io(&entry.path(), e))?;
         }
     }
     Ok(())
@@ -307,6 +428,40 @@ const PROGRESS_EVERY: f64 = 10.0;
 /// Run every stage of a prepared case, writing results into `opts.out_dir`.
 /// `interrupted` is polled now and then; when it returns true the run stops cleanly.
 pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
+    run_from(p, opts, None, interrupted)
+}
+
+/// The checkpoint of the run in `out_dir`.
+pub fn load_checkpoint(out_dir: &Path) -> Result<Checkpoint> {
+    let path = out_dir.join(CHECKPOINT);
+    if !path.is_file() {
+        return Err(Error::input(
+            "--resume",
+            out_dir.display(),
+            format!("no checkpoint there ({CHECKPOINT}); a run writes one with --checkpoint-every T (checkpoint_every in the Python API)"),
+        ));
+    }
+    let c: Checkpoint = crate::checkpoint::load(&path)?;
+    if !c.is_run() {
+        return Err(Error::input("--resume", path.display(), "holds a model saved with Simulation.save, not a run's checkpoint: it has no stage, history or output state to go on from"));
+    }
+    Ok(c)
+}
+
+/// Continue the run whose checkpoint is in `opts.out_dir` (`opts.case_text` is not used: the
+/// checkpoint holds the case). The histories are cut back to their length at the checkpoint and
+/// appended to, so that every output is what the run would have written had it never stopped.
+/// The summary returned (not the one written) says from which step and time it resumed.
+pub fn resume(opts: &RunOptions, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
+    let Checkpoint { case_text, mut prepared, cursor } = load_checkpoint(&opts.out_dir)?;
+    let (step, time) = (prepared.sim.step, prepared.sim.time);
+    let opts = RunOptions { out_dir: opts.out_dir.clone(), progress: opts.progress, case_text, checkpoint_every: opts.checkpoint_every };
+    let mut summary = run_from(&mut prepared, &opts, cursor, interrupted)?;
+    summary["resumed_from"] = json!({"step": step, "time": time});
+    Ok(summary)
+}
+
+fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
     let out = &opts.out_dir;
     let vtk_dir = out.join("vtk");
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
@@ -315,9 +470,20 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
         std::fs::remove_file(&vtk_dir).map_err(|e| io(&vtk_dir, e))?;
     }
     std::fs::create_dir_all(&vtk_dir).map_err(|e| io(&vtk_dir, e))?;
-    clear_previous_run(out)?;
+    match &resume {
+        None => clear_previous_run(out)?,
+        Some(c) => clear_frames_from(&vtk_dir, c.frame)?,
+    }
+    let every = match (opts.checkpoint_every, &resume) {
+        (Some(t), _) => checkpoint_steps(t, p.sim.dt)?,
+        (None, Some(c)) => c.checkpoint_steps,
+        (None, None) => 0,
+    };
     let hash = format!("{:x}", Sha256::digest(opts.case_text.as_bytes()));
-    let mut pvd = PvdSeries::new(&out.join("elements.pvd"));
+    let mut pvd = match &resume {
+        Some(c) => PvdSeries::with_entries(&out.join("elements.pvd"), c.frames.clone()),
+        None => PvdSeries::new(&out.join("elements.pvd")),
+    };
     let total: u64 = p.stages.iter().map(|s| s.steps).sum();
     // The bar appears only once a run has taken a couple of seconds: short runs stay quiet.
     let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
@@ -328,9 +494,10 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             .progress_chars("=> "),
     );
     let started = Instant::now();
-    let mut frame = 0usize;
-    let mut stage_reports = Vec::new();
-    let origin = p.sim.energy().balance();
+    let (mut frame, mut stage_reports, origin) = match &resume {
+        Some(c) => (c.frame, c.stage_reports.clone(), c.origin),
+        None => (0usize, Vec::new(), p.sim.energy().balance()),
+    };
     let mut status = "completed".to_string();
     let mut failure: Option<Error> = None;
 
@@ -384,7 +551,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
 
     // A frame of the initial state.
     let vtk = p.vtk;
-    let mut frame_out = |sim: &Simulation, frame: &mut usize| -> Result<()> {
+    let frame_out = |sim: &Simulation, frame: &mut usize, pvd: &mut PvdSeries| -> Result<()> {
         if vtk {
             let name = format!("frame_{:05}.vtp", *frame);
             write_frame(sim, &vtk_dir.join(&name))?;
@@ -395,8 +562,15 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     };
     // A summary from the start: a run killed in its first stage still says what it was, and one
     // whose histories cannot be created says why.
-    write_summary(&summary(p, &stage_reports, "running", None, frame, &[]))?;
-    let mut hist = match open_histories(p, out) {
+    write_summary(&summary(p, &stage_reports, "running", None, frame, resume.as_ref().map_or(&[], |c| &c.warnings)))?;
+    let (mut resume, history_state) = match resume {
+        Some(mut c) => {
+            let h = std::mem::replace(&mut c.histories, HistoryState { last: None, samples: Default::default(), pending: Default::default(), energy_bytes: 0, sensor_bytes: Vec::new() });
+            (Some(c), Some(h))
+        }
+        None => (None, None),
+    };
+    let mut hist = match open_histories(p, out, history_state) {
         Ok(hist) => hist,
         Err(e) => {
             // The error reported is this one, whether or not the summary can say it too.
@@ -404,32 +578,44 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
             return Err(e);
         }
     };
-    if let Err(e) = frame_out(&p.sim, &mut frame).and_then(|()| hist.after_step(p, 0, origin, out)) {
-        status = "failed".into();
-        failure = Some(e);
+    if resume.is_none() {
+        if let Err(e) = frame_out(&p.sim, &mut frame, &mut pvd).and_then(|()| hist.after_step(p, 0, origin, out)) {
+            status = "failed".into();
+            failure = Some(e);
+        }
     }
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let mut last_line = 0.0;
     let mut last_poll = Instant::now();
-    let mut warnings: Vec<String> = Vec::new();
-    if !p.critical.converged {
+    let mut warnings: Vec<String> = resume.as_ref().map_or_else(Vec::new, |c| c.warnings.clone());
+    if let Some(c) = &resume {
+        bar.set_position(c.progress_position);
+    }
+    let first_stage = resume.as_ref().map_or(0, |c| c.stage);
+    if !p.critical.converged && resume.is_none() {
         warnings.push(format!(
             "the largest-frequency estimate for the critical step did not converge in {} Lanczos steps; dt is taken from its upper residual bound (omega_max <= {:.4e} rad/s)",
             p.critical.iterations, p.critical.omega_power
         ));
     }
-    'stages: for (k, stage) in p.stages.clone().iter().enumerate() {
+    'stages: for (k, stage) in p.stages.clone().iter().enumerate().skip(first_stage) {
         if failure.is_some() {
             break;
         }
-        let (stage_started, stage_first_step) = (Instant::now(), p.sim.step);
-        p.enter_stage(stage);
+        let stage_started = Instant::now();
+        // A resumed run goes on inside the stage it was in, which it has entered already.
+        let (stage_first_step, mut equilibrium, first_step) = match resume.take() {
+            Some(c) => (c.stage_first_step, c.equilibrium, c.next_step),
+            None => {
+                p.enter_stage(stage);
+                (p.sim.step, stage.until_unbalanced.map(|_| false), 1)
+            }
+        };
         bar.set_prefix(stage.name.clone());
-        let mut equilibrium = stage.until_unbalanced.map(|_| false);
-        for s in 1..=stage.steps {
+        for s in first_step..=stage.steps {
             // An unstable step or a failed write (a full disk) ends the run; summary.json says why.
             let stepped = p.sim.step().and_then(|()| hist.after_step(p, k, origin, out));
-            if let Err(e) = stepped.and_then(|()| if p.sim.step % p.frame_every == 0 { frame_out(&p.sim, &mut frame) } else { Ok(()) }) {
+            if let Err(e) = stepped.and_then(|()| if p.sim.step % p.frame_every == 0 { frame_out(&p.sim, &mut frame, &mut pvd) } else { Ok(()) }) {
                 status = "failed".into();
                 failure = Some(e);
                 break 'stages;
@@ -471,6 +657,32 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
                     break 'stages;
                 }
             }
+            // Last in the step, after every check that could end the stage here.
+            if every > 0 && p.sim.step % every == 0 {
+                let cursor = hist.state().map(|histories| Cursor {
+                    stage: k,
+                    next_step: s + 1,
+                    stage_first_step,
+                    equilibrium,
+                    stage_reports: stage_reports.clone(),
+                    warnings: warnings.clone(),
+                    frame,
+                    frames: pvd.entries().to_vec(),
+                    origin,
+                    progress_position: bar.position(),
+                    checkpoint_steps: every,
+                    histories,
+                });
+                let saved = cursor.and_then(|cursor| {
+                    let state = CheckpointRef { case_text: &opts.case_text, prepared: p, cursor: Some(&cursor) };
+                    crate::checkpoint::save(&state, &out.join(CHECKPOINT))
+                });
+                if let Err(e) = saved {
+                    status = "failed".into();
+                    failure = Some(e);
+                    break 'stages;
+                }
+            }
         }
         if let (Some(false), Some(target)) = (equilibrium, stage.until_unbalanced) {
             warnings.push(format!(
@@ -498,7 +710,7 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     let last_frame = p.sim.step % p.frame_every != 0 || failure.is_some();
     let finished = hist
         .close()
-        .and_then(|()| if last_frame { frame_out(&p.sim, &mut frame) } else { Ok(()) })
+        .and_then(|()| if last_frame { frame_out(&p.sim, &mut frame, &mut pvd) } else { Ok(()) })
         .and_then(|()| write_final_state(&p.sim, &out.join("elements_final.csv")))
         .and_then(|()| write_links(&p.sim, &out.join("links_final.csv")));
     if let (Err(e), None) = (finished, &failure) {
@@ -511,5 +723,106 @@ pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) 
     match (failure, written) {
         (Some(e), _) | (None, Err(e)) => Err(e),
         (None, Ok(())) => Ok(value),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::CaseFile;
+    use crate::checkpoint::{decode, encode};
+
+    /// Every kind of state: yielding bars, softening cracks, broken links, frictional contacts,
+    /// a gravity ramp and Rayleigh damping over two stages (see the file's comment).
+    const CASE: &str = include_str!("../../../tests/data/checkpoint_case.toml");
+
+    fn prepared() -> Prepared {
+        CaseFile::from_toml(CASE).unwrap().prepare().unwrap()
+    }
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("exdem-run-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    /// Every file a run writes, by name, but the summary (its wall times differ).
+    fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+        let mut files = Vec::new();
+        for sub in ["", "vtk"] {
+            for entry in std::fs::read_dir(dir.join(sub)).unwrap().flatten() {
+                let name = format!("{sub}/{}", entry.file_name().to_string_lossy());
+                if entry.file_type().unwrap().is_file() && !name.ends_with("summary.json") && !name.ends_with(CHECKPOINT) {
+                    files.push((name, std::fs::read(entry.path()).unwrap()));
+                }
+            }
+        }
+        files.sort();
+        files
+    }
+
+    fn model_bytes(p: &Prepared) -> Vec<u8> {
+        encode(&CheckpointRef::model(CASE, p)).unwrap()
+    }
+
+    #[test]
+    fn a_model_restored_from_its_state_steps_on_bit_for_bit() {
+        let mut p = prepared();
+        p.enter_stage(&p.stages[0].clone());
+        p.sim.run(300).unwrap();
+        p.enter_stage(&p.stages[1].clone());
+        p.sim.run(900).unwrap();
+        // The state holds what it must: yielded bars, open cracks, broken links, contacts.
+        let lines = p.sim.lines();
+        let count = |kind: i32, state: i32| lines.kind.iter().zip(&lines.state).filter(|&(&k, &s)| k == kind && s == state).count();
+        assert!(count(2, 1) > 0, "no bar segment has yielded");
+        assert!(count(0, 1) > 0, "no cohesive crack is open");
+        assert!(p.sim.model.links.broken_count() > 0, "no link has broken");
+        assert!(lines.kind.iter().filter(|&&k| k == 1).count() >= 2, "the grains are not in contact");
+        let bytes = model_bytes(&p);
+        let c: Checkpoint = decode(&bytes, "state").unwrap();
+        assert!(!c.is_run() && c.case_text == CASE);
+        let mut q = c.prepared;
+        assert_eq!(model_bytes(&q), bytes, "the state does not survive a round trip");
+        p.sim.run(300).unwrap();
+        q.sim.run(300).unwrap();
+        assert_eq!(model_bytes(&q), model_bytes(&p), "the restored model stepped on differently");
+        assert_eq!(q.sim.energy(), p.sim.energy());
+    }
+
+    #[test]
+    fn a_resumed_run_ends_with_the_files_of_the_uninterrupted_run() {
+        let dir = temp_dir("resume");
+        let mut p = prepared();
+        // One checkpoint, at step 1,100 (within the second stage), the last before the end.
+        let opts = RunOptions { checkpoint_every: Some(1100.0 * p.sim.dt), ..RunOptions::new(dir.clone(), false, CASE.into()) };
+        let first = run(&mut p, &opts, &|| false).unwrap();
+        let full = outputs(&dir);
+        assert!(full.iter().any(|(n, _)| n.ends_with("sensor_grain.csv")) && full.len() > 8, "{:?}", full.iter().map(|f| &f.0).collect::<Vec<_>>());
+        // The tail after the checkpoint is redone: rows, frames and final states written after it
+        // are cut back and written again, the same.
+        let again = resume(&RunOptions::new(dir.clone(), false, String::new()), &|| false).unwrap();
+        assert_eq!(again["resumed_from"]["step"], 1100);
+        assert_eq!(outputs(&dir), full);
+        for key in ["steps", "time", "frames", "energy", "broken_links", "input_sha256", "status", "warnings"] {
+            assert_eq!(again[key], first[key], "{key}");
+        }
+        let stages = |v: &serde_json::Value| v["stages"].as_array().unwrap().iter().map(|s| (s["name"].clone(), s["steps"].clone(), s["energy"].clone())).collect::<Vec<_>>();
+        assert_eq!(stages(&again), stages(&first));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn resume_without_a_checkpoint_or_from_a_model_state_says_why() {
+        let dir = temp_dir("none");
+        std::fs::create_dir_all(&dir).unwrap();
+        let err = resume(&RunOptions::new(dir.clone(), false, String::new()), &|| false).unwrap_err().to_string();
+        assert!(err.starts_with("--resume = ") && err.contains("no checkpoint there (checkpoint.bin)"), "{err}");
+        crate::checkpoint::save(&CheckpointRef::model(CASE, &prepared()), &dir.join(CHECKPOINT)).unwrap();
+        let err = resume(&RunOptions::new(dir.clone(), false, String::new()), &|| false).unwrap_err().to_string();
+        assert!(err.contains("not a run's checkpoint"), "{err}");
+        let err = checkpoint_steps(f64::NAN, 1e-6).unwrap_err().to_string();
+        assert!(err.starts_with("checkpoint_every = NaN: must be"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

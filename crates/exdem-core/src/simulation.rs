@@ -11,7 +11,7 @@ use crate::laws::{Dofs, Interaction, LineSet, LinkFailure};
 use crate::model::{dof, FailureMode, Model};
 
 /// Damping of the integrator (the laws carry their own dashpots).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Damping {
     /// Mass-proportional α (1/s): force −α m v (the paper's c ẋ with c = α m).
     pub mass_proportional: f64,
@@ -45,7 +45,7 @@ pub fn damped_critical_step(omega: f64, c: f64) -> f64 {
 /// β of [`Damping`]: C = diag(α) M + B^½ K B^½ with B = diag(β). The symmetric form keeps C
 /// positive semi-definite where two regions with different β meet (diag(β) K would not be), and
 /// is βK inside a region of uniform β.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DampingField {
     pub alpha: Vec<f64>,
     pub sqrt_beta: Vec<f64>,
@@ -95,7 +95,7 @@ impl Energy {
 }
 
 /// The critical time step from the assembled operator and from simpler estimates.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CriticalStep {
     /// √ of the largest eigenvalue of M⁻¹K by Lanczos iteration on the assembled operator (rad/s;
     /// the field keeps its historical name).
@@ -129,8 +129,10 @@ pub(crate) fn damped_velocity(old: f64, h: f64, m: f64, alpha: f64, dashpot: f64
 /// number of threads.
 const KICK_CHUNK: usize = 1024;
 
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
     pub model: Model,
+    #[serde(with = "crate::laws::saved")]
     pub laws: Vec<Box<dyn Interaction>>,
     pub conditions: Vec<BoundaryCondition>,
     pub absorbing: Vec<AbsorbingBoundary>,

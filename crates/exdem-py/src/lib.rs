@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use exdem_core::case::{CaseFile, Prepared};
-use exdem_core::run::{run, write_frame, RunOptions};
+use exdem_core::run::{resume, run, write_frame, Checkpoint, CheckpointRef, RunOptions};
 use exdem_core::simulation::Damping;
 use exdem_core::Error;
 
@@ -42,15 +42,34 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
     json.call_method1("loads", (v.to_string(),))
 }
 
-/// Run a whole case, writing results to `out_dir`; returns the summary as a dict.
+/// Run a whole case, writing results to `out_dir`; returns the summary as a dict. With
+/// `checkpoint_every` (simulated seconds) it also keeps `out_dir/checkpoint.bin` up to date.
 #[pyfunction]
-#[pyo3(signature = (text, out_dir, format = "toml", progress = true))]
-fn run_case<'py>(py: Python<'py>, text: &str, out_dir: PathBuf, format: &str, progress: bool) -> PyResult<Bound<'py, PyAny>> {
+#[pyo3(signature = (text, out_dir, format = "toml", progress = true, checkpoint_every = None))]
+fn run_case<'py>(py: Python<'py>, text: &str, out_dir: PathBuf, format: &str, progress: bool, checkpoint_every: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
     let mut prepared = prepare(text, format)?;
-    let opts = RunOptions { out_dir, progress, case_text: text.to_string() };
+    let opts = RunOptions { out_dir, progress, case_text: text.to_string(), checkpoint_every };
     let interrupted = || Python::attach(|py| py.check_signals().is_err());
     let summary = py.detach(|| run(&mut prepared, &opts, &interrupted)).map_err(to_py)?;
     json_to_py(py, &summary)
+}
+
+/// Continue the run whose checkpoint is in `out_dir`; returns the summary as a dict (with
+/// `resumed_from`: the step and time of the checkpoint).
+#[pyfunction]
+#[pyo3(signature = (out_dir, progress = true, checkpoint_every = None))]
+fn resume_run<'py>(py: Python<'py>, out_dir: PathBuf, progress: bool, checkpoint_every: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
+    let opts = RunOptions { out_dir, progress, case_text: String::new(), checkpoint_every };
+    let interrupted = || Python::attach(|py| py.check_signals().is_err());
+    let summary = py.detach(|| resume(&opts, &interrupted)).map_err(to_py)?;
+    json_to_py(py, &summary)
+}
+
+/// The case text, step and time of the run checkpoint in `out_dir` (an InputError without one).
+#[pyfunction]
+fn checkpoint_info(out_dir: PathBuf) -> PyResult<(String, u64, f64)> {
+    let c = exdem_core::run::load_checkpoint(&out_dir).map_err(to_py)?;
+    Ok((c.case_text, c.prepared.sim.step, c.prepared.sim.time))
 }
 
 /// Validate a case and describe the model it builds (elements, links, dt, steps, …).
@@ -188,6 +207,8 @@ const SIGNAL_SLICE: std::time::Duration = std::time::Duration::from_millis(100);
 #[pyclass(unsendable, module = "exdem._core")]
 struct Simulation {
     p: Prepared,
+    /// The case it was built from, kept in its saved state.
+    text: String,
 }
 
 fn pairs<'py>(py: Python<'py>, v: &[[f64; 2]]) -> PyResult<Bound<'py, PyAny>> {
@@ -222,7 +243,34 @@ impl Simulation {
     #[new]
     #[pyo3(signature = (text, format = "toml"))]
     fn new(text: &str, format: &str) -> PyResult<Simulation> {
-        Ok(Simulation { p: prepare(text, format)? })
+        Ok(Simulation { p: prepare(text, format)?, text: text.to_string() })
+    }
+
+    /// The whole state as checkpoint bytes (the format of `exdem run --checkpoint-every`).
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+        let bytes = exdem_core::checkpoint::encode(&CheckpointRef::model(&self.text, &self.p)).map_err(to_py)?;
+        Ok(pyo3::types::PyBytes::new(py, &bytes))
+    }
+
+    /// A simulation from checkpoint bytes: `state()`'s, a file's (`name` says which, for
+    /// messages), or a run's checkpoint (the model as it was there).
+    #[staticmethod]
+    #[pyo3(signature = (bytes, name = "state"))]
+    fn from_state(bytes: &[u8], name: &str) -> PyResult<Simulation> {
+        let c: Checkpoint = exdem_core::checkpoint::decode(bytes, name).map_err(to_py)?;
+        Ok(Simulation { p: c.prepared, text: c.case_text })
+    }
+
+    /// Write the state to `path` atomically (temporary file, sync, rename).
+    fn save(&self, path: PathBuf) -> PyResult<usize> {
+        exdem_core::checkpoint::save(&CheckpointRef::model(&self.text, &self.p), &path).map_err(to_py)
+    }
+
+    /// A simulation from a file written by `save` (or a run's checkpoint.bin).
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Simulation> {
+        let c: Checkpoint = exdem_core::checkpoint::load(&path).map_err(to_py)?;
+        Ok(Simulation { p: c.prepared, text: c.case_text })
     }
 
     /// Take `steps` time steps (GIL released). Steps go in slices of at most a tenth of a second,
@@ -493,6 +541,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InputError", m.py().get_type::<InputError>())?;
     m.add("UnstableError", m.py().get_type::<UnstableError>())?;
     m.add_function(wrap_pyfunction!(run_case, m)?)?;
+    m.add_function(wrap_pyfunction!(resume_run, m)?)?;
+    m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
     m.add_function(wrap_pyfunction!(check_case, m)?)?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;
     m.add_function(wrap_pyfunction!(verify_ids, m)?)?;

@@ -14,7 +14,7 @@ use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::model::Model;
 
 /// Settings of the element-spring law.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ElementSpringParams {
     /// Normal stiffness k_n (N/m per model depth); `None`: k_n = E* l with E* = 2 E_i E_j / (E_i + E_j).
     pub normal_stiffness: Option<f64>,
@@ -25,7 +25,7 @@ pub struct ElementSpringParams {
 }
 
 /// Constants of one material pair (or material–wall pair).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairConstants {
     pub kn: f64,
     pub ks: f64,
@@ -35,7 +35,7 @@ pub struct PairConstants {
     pub zeta: f64,
 }
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct PairResult {
     force_on_i: Vec2,
     moment_i: f64,
@@ -44,6 +44,7 @@ struct PairResult {
     elastic: f64,
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct ElementSprings {
     params: ElementSpringParams,
     n_materials: usize,
@@ -285,6 +286,10 @@ fn contact_forces(c: &Contact, k: &PairConstants, depth: f64, dt: f64, shear: &m
 }
 
 impl Interaction for ElementSprings {
+    fn saved(&self) -> super::SavedLawRef<'_> {
+        super::SavedLawRef::ElementSprings(self)
+    }
+
     fn name(&self) -> &'static str {
         "element_springs"
     }

@@ -29,7 +29,7 @@ use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::model::Model;
 
 /// The bond–slip envelope τ(s) of fib Model Code 2010 (slips in m, stresses in Pa).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondLaw {
     pub tau_max: f64,
     pub s1: f64,
@@ -92,7 +92,7 @@ impl BondLaw {
 }
 
 /// Bond state of one node: plastic slip, the largest slip magnitude reached, the last stress.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 struct BondState {
     plastic: f64,
     /// ∫ τ ds_p so far (J/m²).
@@ -167,6 +167,7 @@ pub fn host_triangle(model: &Model, candidate: &[bool], p: Vec2) -> Option<([u32
     best.filter(|(_, w)| w.iter().all(|&v| v >= -1.0))
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct EmbeddedBars {
     steel: BarSteel,
     bond: BondLaw,
@@ -336,6 +337,10 @@ impl EmbeddedBars {
 }
 
 impl Interaction for EmbeddedBars {
+    fn saved(&self) -> super::SavedLawRef<'_> {
+        super::SavedLawRef::EmbeddedBars(self)
+    }
+
     fn name(&self) -> &'static str {
         "embedded_bars"
     }

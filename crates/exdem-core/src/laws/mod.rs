@@ -13,7 +13,7 @@ use crate::geom::Vec2;
 use crate::model::{FailureMode, Model};
 
 /// A value per degree of freedom: forces and moments, or displacements and rotations.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Dofs {
     pub translation: Vec<Vec2>,
     pub rotation: Vec<f64>,
@@ -115,10 +115,60 @@ pub trait Interaction: Send {
     fn embedded_bars(&self) -> Option<&embedded_bars::EmbeddedBars> {
         None
     }
+    /// The whole law as a checkpoint stores it (`crate::checkpoint`).
+    fn saved(&self) -> SavedLawRef<'_>;
+}
+
+/// A law in a checkpoint: one variant per law type, holding all of its state. The variants'
+/// order is part of the checkpoint format: add new laws at the end.
+#[derive(serde::Serialize)]
+pub enum SavedLawRef<'a> {
+    ElementSprings(&'a element_springs::ElementSprings),
+    ElasticWave(&'a elastic_wave::ElasticWave),
+    EmbeddedBars(&'a embedded_bars::EmbeddedBars),
+    PoreSprings(&'a pore_springs::PoreSprings),
+    Reinforcement(&'a reinforcement::Reinforcement),
+}
+
+/// A law read back from a checkpoint ([`SavedLawRef`]'s variants, owned).
+#[derive(serde::Deserialize)]
+pub enum SavedLaw {
+    ElementSprings(element_springs::ElementSprings),
+    ElasticWave(elastic_wave::ElasticWave),
+    EmbeddedBars(embedded_bars::EmbeddedBars),
+    PoreSprings(pore_springs::PoreSprings),
+    Reinforcement(reinforcement::Reinforcement),
+}
+
+impl SavedLaw {
+    pub fn into_law(self) -> Box<dyn Interaction> {
+        match self {
+            SavedLaw::ElementSprings(l) => Box::new(l),
+            SavedLaw::ElasticWave(l) => Box::new(l),
+            SavedLaw::EmbeddedBars(l) => Box::new(l),
+            SavedLaw::PoreSprings(l) => Box::new(l),
+            SavedLaw::Reinforcement(l) => Box::new(l),
+        }
+    }
+}
+
+/// serde of a simulation's laws, through [`Interaction::saved`] and [`SavedLaw`].
+pub mod saved {
+    use super::{Interaction, SavedLaw};
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    #[allow(clippy::borrowed_box)]
+    pub fn serialize<S: Serializer>(laws: &[Box<dyn Interaction>], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(laws.iter().map(|l| l.saved()))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Box<dyn Interaction>>, D::Error> {
+        Ok(Vec::<SavedLaw>::deserialize(d)?.into_iter().map(SavedLaw::into_law).collect())
+    }
 }
 
 /// How links break.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Breakage {
     /// Links never break.
     None,
@@ -129,7 +179,7 @@ pub enum Breakage {
 }
 
 /// A link that failed, and how.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LinkFailure {
     pub link: usize,
     pub mode: FailureMode,

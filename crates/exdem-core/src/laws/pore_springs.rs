@@ -28,7 +28,7 @@ use crate::model::{FailureMode, LinkState, Links, Model};
 use super::Breakage;
 
 /// Settings of the pore-spring law: c1 and c2 per material.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PoreSpringParams {
     pub c1: Vec<f64>,
     pub c2: Vec<f64>,
@@ -91,7 +91,7 @@ pub fn calibrate(material: &Material, target: ElasticConstants, plane: Plane) ->
 }
 
 /// Everything fixed about one link at set-up.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct LinkConstants {
     kn: f64,
     kt: f64,
@@ -108,7 +108,7 @@ struct LinkConstants {
     opening_final: f64,
 }
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct LinkResult {
     force_on_j: Vec2,
     moment_i: f64,
@@ -125,8 +125,9 @@ struct LinkResult {
     failure: Option<FailureMode>,
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct PoreSprings {
-    name: &'static str,
+    name: LawName,
     params: PoreSpringParams,
     constants: Vec<LinkConstants>,
     /// The model's link pairs and states, kept for output.
@@ -225,7 +226,7 @@ impl PoreSprings {
             .collect();
         let n = constants.len();
         PoreSprings {
-            name,
+            name: LawName(name),
             params,
             constants,
             pairs: model.links.pairs.clone(),
@@ -317,9 +318,34 @@ fn link_forces(c: &LinkConstants, xi: Vec2, xj: Vec2, wi: f64, wj: f64, breakage
     }
 }
 
+/// The name the pore-spring law runs under ("pore_springs", or "interface" for footings on soil);
+/// stored in a checkpoint as its text.
+#[derive(Clone, Copy, Debug)]
+struct LawName(&'static str);
+
+impl serde::Serialize for LawName {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.0)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for LawName {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<LawName, D::Error> {
+        match <String as serde::Deserialize>::deserialize(d)?.as_str() {
+            "pore_springs" => Ok(LawName("pore_springs")),
+            "interface" => Ok(LawName("interface")),
+            other => Err(<D::Error as serde::de::Error>::custom(format!("unknown pore-spring law name {other:?}"))),
+        }
+    }
+}
+
 impl Interaction for PoreSprings {
+    fn saved(&self) -> super::SavedLawRef<'_> {
+        super::SavedLawRef::PoreSprings(self)
+    }
+
     fn name(&self) -> &'static str {
-        self.name
+        self.name.0
     }
 
     fn add_forces(&mut self, model: &Model, _dt: f64, out: &mut Dofs) {

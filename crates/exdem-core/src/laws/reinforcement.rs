@@ -15,7 +15,7 @@ use crate::geom::{add, dot, norm, perp, scale, sub, Vec2};
 use crate::model::Model;
 
 /// Steel of the bars.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BarSteel {
     /// E_s (Pa).
     pub youngs_modulus: f64,
@@ -51,7 +51,7 @@ impl BarSteel {
 }
 
 /// One bar's state: plastic strain, whether it is yielding now, whether it ruptured.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct BarState {
     pub(crate) plastic: f64,
     pub(crate) yielding: bool,
@@ -95,6 +95,7 @@ pub(crate) fn bar_lines(pairs: &[[u32; 2]], states: &[BarState], out: &mut LineS
     }
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Reinforcement {
     steel: BarSteel,
     pairs: Vec<[u32; 2]>,
@@ -137,6 +138,10 @@ impl Reinforcement {
 }
 
 impl Interaction for Reinforcement {
+    fn saved(&self) -> super::SavedLawRef<'_> {
+        super::SavedLawRef::Reinforcement(self)
+    }
+
     fn name(&self) -> &'static str {
         "reinforcement"
     }

@@ -29,7 +29,7 @@ use crate::model::LinkState;
 use super::super::LineSet;
 
 /// What a crack softens with.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 enum Measure {
     /// Tension: the opening |x_j − x_i| − ρ_0, the force along the line of centres; nothing
     /// while closed.
@@ -41,7 +41,7 @@ enum Measure {
 }
 
 /// The cohesive cracks of one law, one entry per failed link that still carries traction.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct CohesiveCracks {
     fracture_energy: f64,
     /// G_II (J/m²); `None`: shear failures stay brittle.

@@ -37,7 +37,7 @@ use crate::model::{FailureMode, Model};
 use cohesive::CohesiveCracks;
 pub use star::Stars;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Gradient {
     /// g_ij = K_i⁻¹ d_ij.
@@ -50,7 +50,7 @@ pub enum Gradient {
     Paper,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ForceForm {
     /// Pair forces from each element's stress: equal and opposite, energy-consistent.
@@ -60,7 +60,7 @@ pub enum ForceForm {
 }
 
 /// The modulus multiplying ∇b in the paper form.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PaperModulus {
     /// λ + 2μ, what the 2-D Navier equation gives.
@@ -69,7 +69,7 @@ pub enum PaperModulus {
     Young,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ElasticWaveParams {
     pub gradient: Gradient,
     pub force: ForceForm,
@@ -115,7 +115,7 @@ impl Default for ElasticWaveParams {
 }
 
 /// The link failure criterion of the elastic-wave law.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum FailureCriterion {
     /// The mean stress of the two elements on the link's plane against the weaker material's
     /// tensile strength and Mohr–Coulomb shear strength.
@@ -142,7 +142,7 @@ pub const DEFAULT_HOURGLASS: f64 = 0.1;
 pub const DEFAULT_ROTATION_TIE: f64 = 0.0;
 
 /// What the paper form reads of every neighbour besides the kinematics.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct Local {
     rotation: [f64; 2],
     b: f64,
@@ -150,7 +150,7 @@ struct Local {
 }
 
 /// Strain state of one element (computed on request from the last stage 1).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ElementState {
     /// cos and sin of the polar rotation.
     pub rotation: [f64; 2],
@@ -174,6 +174,7 @@ fn add_tie_moments(tie: &[f64], moment: &mut [f64]) {
     }
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct ElasticWave {
     params: ElasticWaveParams,
     stars: Stars,
@@ -205,6 +206,7 @@ pub struct ElasticWave {
     displacement: Vec<Vec2>,
     reference: Vec<Vec2>,
     /// The stored energy of the last force evaluation, formed when asked for (see `energy`).
+    #[serde(with = "crate::checkpoint::once")]
     elastic: std::sync::OnceLock<f64>,
     /// The recoverable energy of the cohesive cracks at the last force evaluation.
     cohesive: f64,
@@ -215,12 +217,13 @@ pub struct ElasticWave {
     failing: Vec<bool>,
     /// Buffers of the stiffness product, kept so that stiffness-proportional damping, which needs
     /// the product every step, allocates nothing in the step loop.
+    #[serde(skip)]
     product_scratch: std::sync::Mutex<(Work, Vec<Vec2>)>,
 }
 
 /// The per-element state of one force evaluation. Every array has one entry per element; each
 /// pass writes only what a later pass or the output reads, so the link sweeps stream few bytes.
-#[derive(Default)]
+#[derive(Default, serde::Serialize, serde::Deserialize)]
 struct Work {
     /// The gradient H_i the stress comes from (the star gradient, or the cell gradient).
     strain: Vec<[f64; 4]>,
@@ -828,6 +831,10 @@ impl ElasticWave {
 }
 
 impl Interaction for ElasticWave {
+    fn saved(&self) -> crate::laws::SavedLawRef<'_> {
+        crate::laws::SavedLawRef::ElasticWave(self)
+    }
+
     fn name(&self) -> &'static str {
         "elastic_wave"
     }

@@ -13,7 +13,7 @@ use super::{ElasticWaveParams, Gradient};
 const COLLINEAR: f64 = 1e-6;
 
 /// What the cell gradient reads of one link slot.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct SlotFace {
     /// The face midpoint m_ij relative to X_i.
     pub r: Vec2,
@@ -22,7 +22,7 @@ pub struct SlotFace {
 }
 
 /// One element's star, slot by slot; slots of element i are `offset[i]..offset[i+1]`.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Stars {
     pub offset: Vec<u32>,
     pub neighbour: Vec<u32>,
