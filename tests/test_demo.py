@@ -37,7 +37,7 @@ def nudged_force(sim, element, push=1e-3):
 def test_soil_and_frame_laws_both_act_and_stay_in_their_own_regions():
     sim = exdem.Simulation(short_case())
     groups = sim.groups
-    soil = np.concatenate([groups["gravel"], groups["clay"]])
+    soil = np.concatenate([groups[name] for name in ("gravel", "clay", "clay_west", "clay_east")])
     concrete = groups["frame"]
     continuum = sim.element_fields()["continuum"] > 0.5
     # The elastic-wave law covers soil and concrete; the bar nodes are the bar law's alone.
@@ -74,8 +74,9 @@ def test_a_short_demo_run_writes_its_outputs(tmp_path):
     # Links: the soil's, the concrete's, and the interface bonds from the frame to the clay only.
     links = np.genfromtxt(tmp_path / "links_final.csv", delimiter=",", names=True)
     sim = exdem.Simulation(short_case())
-    soil, frame, clay = (np.isin(np.arange(sim.n), sim.groups[g]) for g in ("gravel", "frame", "clay"))
-    soil |= clay
+    member = lambda *names: np.isin(np.arange(sim.n), np.concatenate([sim.groups[g] for g in names]))  # noqa: E731
+    frame, clay = member("frame"), member("clay")
+    soil = member("gravel", "clay", "clay_west", "clay_east")
     i, j = links["i"].astype(int), links["j"].astype(int)
     across = soil[i] != soil[j]
     assert across.sum() > 10 and (clay[i] | clay[j])[across].all() and (frame[i] | frame[j])[across].all()

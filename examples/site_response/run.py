@@ -51,7 +51,7 @@ def animate(out: Path, start: float, path: Path) -> None:
     frame at its true positions, side by side."""
     frames = [(t, x, f) for t, x, f in read_frames(out, ("displacement", "radius", "region")) if t >= start - 1e-9]
     codes = json.loads((out / "summary.json").read_text())["codes"]["region"]
-    soil = np.isin(frames[0][2]["region"], [codes.index("gravel"), codes.index("clay")])
+    soil = frames[0][2]["region"] != codes.index("frame")
     t_broken, n_broken = broken_links(out)
     z = frames[0][1][soil, 1]
     base_row = z < z.min() + 0.1
@@ -121,21 +121,25 @@ def spectra_figure(post_dir: Path, path: Path) -> dict:
 
 def soil_column(case: dict, summary: dict) -> list:
     """The deposit under the free-field sensors as (thickness, V_s, ρ) from the surface down to the
-    base sensor: the soil regions of the case (all but the frame), top first."""
+    base sensor: the soil regions of the case (all but the frame) that the sensors' column crosses,
+    top first."""
     materials = {m["name"]: m for m in case["material"]}
-    base_z = next(s["z"] for s in summary["sensors"] if s["name"] == "base")
-    def heights(region):
-        if "rectangle" in region:
-            return region["rectangle"][1], region["rectangle"][3]
-        z = [p[1] for p in region["polygon"]]
-        return min(z), max(z)
+    base = next(s for s in summary["sensors"] if s["name"] == "base")
 
+    def extent(region):
+        if "rectangle" in region:
+            x0, z0, x1, z1 = region["rectangle"]
+            return x0, x1, z0, z1
+        x, z = [p[0] for p in region["polygon"]], [p[1] for p in region["polygon"]]
+        return min(x), max(x), min(z), max(z)
+
+    column = [r for r in case["region"] if r["name"] != "frame" and extent(r)[0] <= base["x"] <= extent(r)[1]]
     layers = []
-    for region in sorted((r for r in case["region"] if r["name"] != "frame"), key=lambda r: -heights(r)[1]):
+    for region in sorted(column, key=lambda r: -extent(r)[3]):
         m = materials[region["material"]]
-        bottom, top = heights(region)
+        _, _, bottom, top = extent(region)
         vs = np.sqrt(m["E"] / (2 * (1 + m["nu"])) / m["rho"])
-        layers.append((top - max(bottom, base_z), vs, m["rho"]))
+        layers.append((top - max(bottom, base["z"]), vs, m["rho"]))
     return layers
 
 
@@ -166,7 +170,11 @@ def transfer_figure(case: dict, summary: dict, post_dir: Path, path: Path) -> di
     ax.legend()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    return {"exdem_hz": peaks_below(d["frequency_hz"], d["tf_x"], 12.0, 2), "closed_form_hz": peaks_below(fine, closed, 12.0, 2)}
+    # Each closed-form resonance against the model's nearest peak; the model's other peaks (2-D
+    # effects of the frame on the soil and of the tied sides) are listed apart.
+    expected, found = peaks_below(fine, closed, 12.0, 2), peaks_below(d["frequency_hz"], d["tf_x"], 12.0, 6)
+    matched = [min(found, key=lambda f: abs(np.log(f / g))) for g in expected] if found else []
+    return {"exdem_hz": matched, "closed_form_hz": expected, "other_peaks_hz": [f for f in found if f not in matched]}
 
 
 def links_by_place(out: Path, summary: dict) -> dict:
@@ -242,7 +250,8 @@ def main() -> int:
     print("peak PSA (5 %): " + ", ".join(f"{k} {v:.2f} m/s²" for k, v in peaks.items()))
     print(f"frame: peak storey drift {100 * facts['peak_storey_drift']:.2f} %, {where['frame_cracking']} links cracking and {where['frame_broken']} broken in the concrete; "
           f"{where['interface_broken']} of {where['interface']} footing–clay bonds broken")  # fmt: skip
-    print("first resonances (Hz): exdem " + ", ".join(f"{f:.2f}" for f in resonances["exdem_hz"]) + "; 1-D closed form " + ", ".join(f"{f:.2f}" for f in resonances["closed_form_hz"]))
+    others = f"; other peaks of the model {', '.join(f'{f:.2f}' for f in resonances['other_peaks_hz'])}" if resonances["other_peaks_hz"] else ""
+    print("first resonances (Hz): exdem " + ", ".join(f"{f:.2f}" for f in resonances["exdem_hz"]) + "; 1-D closed form " + ", ".join(f"{f:.2f}" for f in resonances["closed_form_hz"]) + others)
     for name in ("surface_motion.png", "spectra.png", "transfer_function.png", "post/drift.png", "cracks.png", "animation.gif", "elements.pvd", "demo.json"):
         print(f"  {out / name}")
     return 0

@@ -2,7 +2,7 @@
 finite-element model of the same system (exdem.plane_fe).
 
 The system is the default demo's (examples/site_response) without its bars and strengths, with
-finer soil (r = 0.25 m; the demo's 0.5 m makes the foundation far too stiff, docs/verification.md):
+finer soil (r = 0.25 m everywhere; 0.5 m makes the foundation far too stiff, docs/verification.md):
 a 40 m wide deposit of 6.2 m of soft clay (V_s ≈ 155 m/s) over 8.55 m of dense gravel (V_s ≈ 310
 m/s) above the held base row, and a concrete portal frame (footings 1.8 × 0.6 m in pockets of
 the clay, columns and beam 0.6 m, plane strain) linked to the clay by the footing interface law
