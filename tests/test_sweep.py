@@ -46,7 +46,7 @@ drift = ["top", "base"]
 def cluster():
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
                       env={"RAYON_NUM_THREADS": "1"}) as c, Client(c) as client:  # fmt: skip
         yield c, client
 

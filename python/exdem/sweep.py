@@ -121,7 +121,10 @@ def load_sweep(path: str | Path) -> Sweep:
     if not isinstance(doc.get("case"), str):
         raise _err("case", doc.get("case", "(missing)"), "must be the path of the base case file, relative to the sweep file")
     case_path = (path.resolve().parent / doc["case"]).resolve()
-    base = tomllib.loads(read_case_file(case_path))
+    try:
+        base = tomllib.loads(read_case_file(case_path))
+    except tomllib.TOMLDecodeError as e:
+        raise _err("case", doc["case"], f"the base case is not valid TOML ({e}); exdem check names the line") from None
     name = doc.get("name", path.stem)
     if not isinstance(name, str):
         raise _err("name", name, "must be a string")
@@ -799,7 +802,7 @@ def _client(client, scheduler, workers, threads, host):
             yield c
         return
     workers = workers or default_workers()
-    dashboard = f"{host}:0" if _has_bokeh() else None
+    dashboard = f"{host}:0"  # the scheduler's HTTP server (the dashboard with bokeh) on a free port of host
     with LocalCluster(
         n_workers=workers, threads_per_worker=1, processes=True, host=host, scheduler_port=0,
         dashboard_address=dashboard, silence_logs=logging.ERROR, env={"RAYON_NUM_THREADS": str(threads)},
