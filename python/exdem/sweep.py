@@ -174,7 +174,8 @@ def load_sweep(path: str | Path) -> Sweep:
             names += [a for a in r if a not in names]
     given = [a for a in INTENSITY_AXES if a in names]
     if len(given) > 1:
-        raise InputError(f"axes.{given[1]}: give one intensity axis (scale, pga or sa); this sweep also has {given[0]}")
+        table = "axes" if "axes" in doc else "run"
+        raise InputError(f"{table}.{given[1]}: give one intensity axis (scale, pga or sa) in a sweep; this one also has {given[0]}")
     _check_intensity(intensity, given[0] if given else None)
     _check_edp(edp, base)
     if "record" in names and not fields:
@@ -655,7 +656,7 @@ def demands(run_dir: Path, edp: dict, unstable: bool = False) -> dict:
     out["scale_applied"] = motions[0].get("scale") if motions else None
     start = default_start(summary)[0] if summary else 0.0
     sensors = {s["name"]: s for s in summary.get("sensors", [])}
-    surface = edp.get("surface")
+    surface = edp.get("surface") or ("surface" if "surface" in sensors else None)
     out["peak_surface_accel_m_s2"] = None
     if surface and (run_dir / f"sensor_{surface}.csv").is_file():
         s = _sensor(run_dir, surface, read_sensor)
