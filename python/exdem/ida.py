@@ -236,9 +236,13 @@ def _figure_fragility(plt, out: Path, levels, curve_x, p, fit: dict, label: str)
     fig, ax = plt.subplots(figsize=(6.0, 4.2), constrained_layout=True)
     x = [lv[0] for lv in levels]
     ax.plot(x, [k / n for _, n, k in levels], "o", label="observed fraction collapsed")
-    beta = f", β = {fit['beta']:.2f}" if math.isfinite(fit["beta"]) else ""
-    ax.plot(curve_x, p, "-", label=f"lognormal MLE: θ = {fit['theta']:.3g}{beta}")
+    if math.isfinite(fit["beta"]):
+        ax.plot(curve_x, p, "-", label=f"lognormal MLE: θ = {fit['theta']:.3g}, β = {fit['beta']:.2f}")
+    elif math.isfinite(fit["theta"]):
+        ax.plot(curve_x, p, "-", label=f"no overlap of survivals and collapses: a step at θ = {fit['theta']:.3g}")
     ax.set_xscale("log")
+    ax.set_xticks(x, [f"{v:g}" for v in x])
+    ax.minorticks_off()
     ax.set_xlabel(label)
     ax.set_ylabel("P(collapse)")
     ax.set_ylim(-0.03, 1.03)
