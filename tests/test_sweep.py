@@ -218,3 +218,9 @@ def test_fragility_mle_recovers_known_parameters():
     # Separated data: no maximum; theta between the last survival and the first collapse.
     step = fit_fragility([0.5, 1.0, 2.0, 4.0], [False, False, True, True])
     assert not step["identifiable"] and step["theta"] == pytest.approx(np.sqrt(2.0)) and np.isnan(step["beta"])
+
+
+def test_post_sweep_without_results_is_one_line(tmp_path, capsys):
+    assert cli.main(["post-sweep", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no results.parquet or results.csv" in err, err
