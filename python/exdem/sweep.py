@@ -772,9 +772,13 @@ def run_sweep(
         say = _Progress(len(runs), len(runs) - len(todo), progress)
         lost: dict[str, str] = {}
         if todo:
-            with _client(client, scheduler, workers, threads, host) as c:
-                say.dashboard(c)
-                lost = _submit_all(c, todo, sweep, runs_dir, threads, say)
+            try:
+                with _client(client, scheduler, workers, threads, host) as c:
+                    say.dashboard(c)
+                    lost = _submit_all(c, todo, sweep, runs_dir, threads, say)
+            except BaseException:  # Ctrl-C, SIGTERM, a lost scheduler: the table still has what finished
+                write_results(out, runs, {})
+                raise
         say.finish()
         for stale in runs_dir.glob(".tmp-*"):  # attempts of workers that died (their runs were redone)
             shutil.rmtree(stale, ignore_errors=True)
