@@ -813,6 +813,29 @@ mod tests {
     }
 
     #[test]
+    fn a_run_interrupted_after_a_checkpoint_resumes_to_the_uninterrupted_files() {
+        // Longer, so that the run is still going when it is told to stop (polled every 0.1 s).
+        let case = CASE.replace("steps = 1500", "steps = 6000");
+        let (full, stopped) = (temp_dir("full"), temp_dir("stopped"));
+        let mut p = CaseFile::from_toml(&case).unwrap().prepare().unwrap();
+        let every = Some(500.0 * p.sim.dt);
+        run(&mut p, &RunOptions::new(full.clone(), false, case.clone()), &|| false).unwrap();
+        // Ctrl-C (or SIGTERM) once a checkpoint exists: the stopped run closes its histories and
+        // writes a last frame and final states, all of which the resumed run must cut back.
+        let mut q = CaseFile::from_toml(&case).unwrap().prepare().unwrap();
+        let checkpoint = stopped.join(CHECKPOINT);
+        let opts = RunOptions { checkpoint_every: every, ..RunOptions::new(stopped.clone(), false, case.clone()) };
+        let err = run(&mut q, &opts, &|| checkpoint.exists()).unwrap_err().to_string();
+        assert!(err.starts_with("interrupted at step"), "{err}");
+        let again = resume(&RunOptions::new(stopped.clone(), false, String::new()), &|| false).unwrap();
+        assert_eq!(again["status"], "completed");
+        assert_eq!(outputs(&stopped), outputs(&full));
+        for dir in [full, stopped] {
+            std::fs::remove_dir_all(dir).unwrap();
+        }
+    }
+
+    #[test]
     fn resume_without_a_checkpoint_or_from_a_model_state_says_why() {
         let dir = temp_dir("none");
         std::fs::create_dir_all(&dir).unwrap();
