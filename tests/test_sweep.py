@@ -224,3 +224,29 @@ def test_post_sweep_without_results_is_one_line(tmp_path, capsys):
     assert cli.main(["post-sweep", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no results.parquet or results.csv" in err, err
+
+
+def test_explicit_runs_with_a_record_file_keep_their_keys_when_the_tree_moves(tmp_path):
+    t = np.arange(0, 3.0, 0.01)
+    body = """
+[motion]
+tail = 0.5
+[[run]]
+record = { file = "rec/burst.csv", unit = "g", start = 0.5, duration = 2.0 }
+scale = 0.5
+[[run]]
+record = 1111
+scale = 1.0
+"material[0].E" = 4e8
+"""
+    keys = []
+    for name in ("a", "b"):
+        folder = tmp_path / name
+        (folder / "rec").mkdir(parents=True)
+        (folder / "rec" / "burst.csv").write_text("time,acc\n" + "".join(f"{x:.2f},{0.1 * np.sin(8 * x):.6f}\n" for x in t))
+        runs = resolve_runs(load_sweep(write_sweep(folder, body)))
+        spec = runs[0].case["bc"][1]["motion"]
+        assert spec["file"] == str(folder / "rec" / "burst.csv") and spec["unit"] == "g" and "fema_p695" not in spec
+        assert runs[0].values == {"record": "burst.csv", "scale": 0.5} and runs[1].case["material"][0]["E"] == 4e8
+        keys.append([r.key for r in runs])
+    assert keys[0] == keys[1]  # the record file counts by its content, not its path
