@@ -89,8 +89,14 @@ def test_resume_redoes_the_tail_of_a_finished_run_exactly(tmp_path):
     # The model reached every kind of state the checkpoint must carry.
     links = np.loadtxt(tmp_path / "links_final.csv", delimiter=",", skiprows=1)
     assert (links[:, 2] == 2).any() and first["broken_links"]["tension"] > 0
+    # Temporary files a writer killed mid-write leaves (write_atomic's names) go; a user's stays.
+    (tmp_path / "vtk" / ".frame_00002.vtp.4242.7.tmp").write_bytes(b"half a frame")
+    (tmp_path / ".energy.csv.4242.8.tmp").write_bytes(b"half a history")
+    (tmp_path / ".notes.tmp").write_text("mine")
     again = exdem.run(None, tmp_path, progress=False, resume=True)
     assert again["resumed_from"]["step"] == 1100
+    assert (tmp_path / ".notes.tmp").read_text() == "mine"
+    (tmp_path / ".notes.tmp").unlink()
     assert outputs(tmp_path) == before
     same_summary(again, first)
     # With the case, resume checks that it is the checkpoint's.

@@ -81,10 +81,13 @@ def test_check_warns_about_touching_regions_without_links(cli):
     assert r.returncode == 0, r.stderr
     assert "warning: regions lower and upper touch but share no link" in r.stdout
     r = cli("check", ROOT / "examples" / "site_response" / "case.toml")
-    # The demo's only warning: three hexagonal rows (r = 0.1 m) fill 0.55 of the beam's 0.6 m, so
-    # its top discs stop 0.053 m below the outline (nothing rests on the beam).
-    warnings = [line for line in r.stdout.splitlines() if line.startswith("warning")]
-    assert len(warnings) == 1 and warnings[0].startswith("warning: region frame: its discs reach z = 18.7 m at the top"), warnings
+    # The demo's only warnings: its refined clay's top row (r = 0.25 m) stops 0.071 m below the
+    # surface (its cell areas end at the outline), and three hexagonal rows (r = 0.1 m) fill 0.55
+    # of the beam's 0.6 m, so its top discs stop 0.053 m below the outline (nothing rests on it).
+    warnings = sorted(line for line in r.stdout.splitlines() if line.startswith("warning"))
+    assert len(warnings) == 2, warnings
+    assert warnings[0].startswith("warning: region clay: its discs reach z = 14.93 m at the top"), warnings
+    assert warnings[1].startswith("warning: region frame: its discs reach z = 18.7 m at the top"), warnings
 
 
 def test_bench_runs_the_elastic_wave_problem(cli):

@@ -154,7 +154,8 @@ def main(argv: list[str] | None = None) -> int:
         for n, count in zip(a.sizes, steps):
             for t in a.threads:
                 # One BLAS thread: numpy's idle BLAS threads otherwise spin beside the timed loop.
-                env = dict(os.environ, RAYON_NUM_THREADS=str(t), OPENBLAS_NUM_THREADS="1")
+                # EXDEM_SERIAL_BELOW=0: the thread count asked for, even on a small lattice (exdem_core::threads).
+                env = dict(os.environ, RAYON_NUM_THREADS=str(t), OPENBLAS_NUM_THREADS="1", EXDEM_SERIAL_BELOW="0")
                 cmd = [sys.executable, "-m", "exdem.bench", "--one", problem, law, str(n), str(count)]
                 out = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if out.returncode != 0:

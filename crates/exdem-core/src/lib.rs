@@ -23,6 +23,7 @@ pub mod checkpoint;
 pub mod run;
 pub mod simulation;
 pub mod statics;
+pub mod threads;
 pub mod verify;
 
 pub use error::{Error, Result};

@@ -53,6 +53,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     sync_dir(dir)
 }
 
+/// The file a temporary file of [`write_atomic`] was to become (`.NAME.PID.COUNT.tmp` → NAME):
+/// one left behind is a killed writer's, whose target the next run writes again.
+pub fn atomic_temp_target(name: &str) -> Option<&str> {
+    let inner = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (rest, count) = inner.rsplit_once('.')?;
+    let (target, pid) = rest.rsplit_once('.')?;
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    (digits(pid) && digits(count) && !target.is_empty()).then_some(target)
+}
+
 /// Write `bytes` over the regular file at `path` in its own blocks (no new file, so it works on a
 /// full disk when the file is at least as long), then cut it to `bytes`. Not atomic: the fallback
 /// when [`write_atomic`] cannot create its temporary file. A link at `path` is not followed.
@@ -500,6 +510,15 @@ fn csv_quoted(name: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_temporary_file_names_its_target() {
+        assert_eq!(atomic_temp_target(".frame_00007.vtp.16628.17.tmp"), Some("frame_00007.vtp"));
+        assert_eq!(atomic_temp_target(".summary.json.1.0.tmp"), Some("summary.json"));
+        for other in ["frame_00007.vtp", ".frame.vtp.x.1.tmp", ".frame.vtp.1.tmp", "..1.2.tmp", ".a.1.2.tmp.bak"] {
+            assert_eq!(atomic_temp_target(other), None, "{other}");
+        }
+    }
 
     fn scratch_dir(test: &str) -> PathBuf {
         let dir =

@@ -379,36 +379,39 @@ fn write_links(sim: &Simulation, path: &Path) -> Result<()> {
 /// Remove the files an earlier run wrote into `out` (exdem's own names only: VTK frames, the
 /// series, histories, final states, summary), so a re-run never leaves stale frames or sensor
 /// histories beside its own. Anything else in the folder is left alone.
-fn clear_previous_run(out: &Path) -> Result<()> {
-    let ours = |name: &str, in_vtk: bool| {
-        if in_vtk {
-            name.starts_with("frame_") && name.ends_with(".vtp")
-        } else {
-            matches!(name, "elements.pvd" | "energy.csv" | "summary.json" | "elements_final.csv" | "links_final.csv" | CHECKPOINT)
-                || (name.starts_with("sensor_") && name.ends_with(".csv"))
-        }
+/// A file name a run writes: in `vtk/` (`in_vtk`) or in the output folder itself.
+fn is_output(name: &str, in_vtk: bool) -> bool {
+    if in_vtk {
+        frame_number(name).is_some()
+    } else {
+        matches!(name, "elements.pvd" | "energy.csv" | "summary.json" | "elements_final.csv" | "links_final.csv" | CHECKPOINT)
+            || (name.starts_with("sensor_") && name.ends_with(".csv"))
+    }
+}
+
+fn frame_number(name: &str) -> Option<usize> {
+    name.strip_prefix("frame_")?.strip_suffix(".vtp")?.parse().ok()
+}
+
+/// Remove what an earlier run in `out` wrote that the run starting now writes again: every
+/// output file for a fresh run (`resumed_at` None); for a run resumed at frame k, the frames
+/// numbered k and on (those a killed run wrote after its checkpoint; one beyond the resumed run's
+/// last would otherwise be left over). Temporary files a killed writer left go in both cases.
+fn clear_outputs(out: &Path, resumed_at: Option<usize>) -> Result<()> {
+    let stale = |name: &str, in_vtk: bool| match crate::output::atomic_temp_target(name) {
+        Some(target) => is_output(target, in_vtk),
+        None => match resumed_at {
+            None => is_output(name, in_vtk),
+            Some(first) => in_vtk && frame_number(name).is_some_and(|k| k >= first),
+        },
     };
     for (dir, in_vtk) in [(out.to_path_buf(), false), (out.join("vtk"), true)] {
         let Ok(entries) = std::fs::read_dir(&dir) else { continue };
         for entry in entries.flatten() {
             let name = entry.file_name();
-            if entry.file_type().is_ok_and(|t| t.is_file()) && name.to_str().is_some_and(|n| ours(n, in_vtk)) {
+            if entry.file_type().is_ok_and(|t| t.is_file()) && name.to_str().is_some_and(|n| stale(n, in_vtk)) {
                 std::fs::remove_file(entry.path()).map_err(|e| io(&entry.path(), e))?;
             }
-        }
-    }
-    Ok(())
-}
-
-/// Remove the frames numbered `first` and on: those a killed run wrote after its checkpoint,
-/// which the resumed run writes again (one beyond its own last would otherwise be left over).
-fn clear_frames_from(vtk_dir: &Path, first: usize) -> Result<()> {
-    let Ok(entries) = std::fs::read_dir(vtk_dir) else { return Ok(()) };
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let number = name.to_str().and_then(|n| n.strip_prefix("frame_")?.strip_suffix(".vtp")?.parse::<usize>().ok());
-        if number.is_some_and(|k| k >= first) && entry.file_type().is_ok_and(|t| t.is_file()) {
-            std::fs::remove_file(entry.path()).map_err(|e| io(&entry.path(), e))?;
         }
     }
     Ok(())
@@ -426,9 +429,11 @@ const INTERRUPT_POLL: std::time::Duration = std::time::Duration::from_millis(100
 const PROGRESS_EVERY: f64 = 10.0;
 
 /// Run every stage of a prepared case, writing results into `opts.out_dir`.
-/// `interrupted` is polled now and then; when it returns true the run stops cleanly.
-pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
-    run_from(p, opts, None, interrupted)
+/// `interrupted` is polled now and then; when it returns true the run stops cleanly. A small
+/// model steps on one thread ([`crate::threads`]), so `interrupted` may be asked from another
+/// thread than the caller's.
+pub fn run(p: &mut Prepared, opts: &RunOptions, interrupted: &(dyn Fn() -> bool + Sync)) -> Result<serde_json::Value> {
+    crate::threads::run_sized(p.sim.model.elements.len(), || run_from(p, opts, None, interrupted))
 }
 
 /// The checkpoint of the run in `out_dir`.
@@ -452,11 +457,12 @@ pub fn load_checkpoint(out_dir: &Path) -> Result<Checkpoint> {
 /// checkpoint holds the case). The histories are cut back to their length at the checkpoint and
 /// appended to, so that every output is what the run would have written had it never stopped.
 /// The summary returned (not the one written) says from which step and time it resumed.
-pub fn resume(opts: &RunOptions, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
+pub fn resume(opts: &RunOptions, interrupted: &(dyn Fn() -> bool + Sync)) -> Result<serde_json::Value> {
     let Checkpoint { case_text, mut prepared, cursor } = load_checkpoint(&opts.out_dir)?;
     let (step, time) = (prepared.sim.step, prepared.sim.time);
     let opts = RunOptions { out_dir: opts.out_dir.clone(), progress: opts.progress, case_text, checkpoint_every: opts.checkpoint_every };
-    let mut summary = run_from(&mut prepared, &opts, cursor, interrupted)?;
+    let elements = prepared.sim.model.elements.len();
+    let mut summary = crate::threads::run_sized(elements, || run_from(&mut prepared, &opts, cursor, interrupted))?;
     summary["resumed_from"] = json!({"step": step, "time": time});
     Ok(summary)
 }
@@ -470,10 +476,7 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
         std::fs::remove_file(&vtk_dir).map_err(|e| io(&vtk_dir, e))?;
     }
     std::fs::create_dir_all(&vtk_dir).map_err(|e| io(&vtk_dir, e))?;
-    match &resume {
-        None => clear_previous_run(out)?,
-        Some(c) => clear_frames_from(&vtk_dir, c.frame)?,
-    }
+    clear_outputs(out, resume.as_ref().map(|c| c.frame))?;
     let every = match (opts.checkpoint_every, &resume) {
         (Some(t), _) => checkpoint_steps(t, p.sim.dt)?,
         (None, Some(c)) => c.checkpoint_steps,

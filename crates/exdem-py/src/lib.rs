@@ -49,9 +49,34 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
 fn run_case<'py>(py: Python<'py>, text: &str, out_dir: PathBuf, format: &str, progress: bool, checkpoint_every: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
     let mut prepared = prepare(text, format)?;
     let opts = RunOptions { out_dir, progress, case_text: text.to_string(), checkpoint_every };
-    let interrupted = || Python::attach(|py| py.check_signals().is_err());
-    let summary = py.detach(|| run(&mut prepared, &opts, &interrupted)).map_err(to_py)?;
+    let summary = watched(py, |interrupted| run(&mut prepared, &opts, interrupted)).map_err(to_py)?;
     json_to_py(py, &summary)
+}
+
+/// Run `work` on a thread of its own while this one watches for Ctrl-C and SIGTERM, whose Python
+/// handlers run on the main thread only: a small model steps on exdem's one-thread pool
+/// (exdem_core::threads), where `py.check_signals()` would never see them. `work` is handed the
+/// flag to poll; it is raised when a handler raised (its exception is not re-raised: the run
+/// stops cleanly and its summary says "interrupted").
+fn watched<R: Send>(py: Python<'_>, work: impl FnOnce(&(dyn Fn() -> bool + Sync)) -> R + Send) -> R {
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let watcher = std::thread::current();
+    py.detach(|| {
+        std::thread::scope(|s| {
+            let worker = s.spawn(|| {
+                let result = work(&|| stop.load(std::sync::atomic::Ordering::Relaxed));
+                watcher.unpark();
+                result
+            });
+            while !worker.is_finished() {
+                std::thread::park_timeout(SIGNAL_SLICE);
+                if Python::attach(|py| py.check_signals().is_err()) {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+            }
+            worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        })
+    })
 }
 
 /// Continue the run whose checkpoint is in `out_dir`; returns the summary as a dict (with
@@ -60,8 +85,7 @@ fn run_case<'py>(py: Python<'py>, text: &str, out_dir: PathBuf, format: &str, pr
 #[pyo3(signature = (out_dir, progress = true, checkpoint_every = None))]
 fn resume_run<'py>(py: Python<'py>, out_dir: PathBuf, progress: bool, checkpoint_every: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
     let opts = RunOptions { out_dir, progress, case_text: String::new(), checkpoint_every };
-    let interrupted = || Python::attach(|py| py.check_signals().is_err());
-    let summary = py.detach(|| resume(&opts, &interrupted)).map_err(to_py)?;
+    let summary = watched(py, |interrupted| resume(&opts, interrupted)).map_err(to_py)?;
     json_to_py(py, &summary)
 }
 
@@ -180,7 +204,8 @@ fn verify<'py>(py: Python<'py>, ids: Vec<String>) -> PyResult<Vec<Bound<'py, PyD
     }
     let mut out = Vec::new();
     for case in registry.iter().filter(|c| ids.is_empty() || ids.iter().any(|id| c.id == id || c.id.starts_with(&format!("{id}.")))) {
-        let r = py.detach(|| (case.run)()).map_err(to_py)?;
+        // Inside exdem's pool of all threads, whatever the case's size (exdem_core::threads).
+        let r = py.detach(|| exdem_core::threads::run_sized(usize::MAX, case.run)).map_err(to_py)?;
         let d = PyDict::new(py);
         d.set_item("id", r.id)?;
         d.set_item("measures", r.measures)?;
@@ -279,17 +304,20 @@ impl Simulation {
     #[pyo3(signature = (steps = 1))]
     fn step(&mut self, py: Python<'_>, steps: u64) -> PyResult<()> {
         let sim = &mut self.p.sim;
+        let elements = sim.model.elements.len();
         let mut left = steps;
         while left > 0 {
             let done = py
                 .detach(|| {
-                    let started = std::time::Instant::now();
-                    let mut done = 0;
-                    while done < left && (done == 0 || started.elapsed() < SIGNAL_SLICE) {
-                        sim.step()?;
-                        done += 1;
-                    }
-                    Ok(done)
+                    exdem_core::threads::run_sized(elements, || {
+                        let started = std::time::Instant::now();
+                        let mut done = 0;
+                        while done < left && (done == 0 || started.elapsed() < SIGNAL_SLICE) {
+                            sim.step()?;
+                            done += 1;
+                        }
+                        Ok(done)
+                    })
                 })
                 .map_err(to_py)?;
             left -= done;
