@@ -97,6 +97,81 @@ pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T> {
     decode(&bytes, &path.display().to_string())
 }
 
+/// The case text as a tree: JSON (a case given as a dict, or with motions resolved) or TOML.
+fn case_tree(text: &str) -> Result<serde_json::Value> {
+    let tree = if text.trim_start().starts_with('{') { serde_json::from_str(text).map_err(|e| e.to_string()) } else { toml::from_str(text).map_err(|e| e.to_string()) };
+    tree.map_err(|e| Error::input("case", "text", format!("does not parse: {}", e.lines().next().unwrap_or(""))))
+}
+
+/// Whether a field of a case acts only after its first stage (or not on the model at all), so
+/// that a run may start from the gravity state of a case that differs there: the title, the
+/// motions' descriptions, stages after the first, frame output, and the time functions of
+/// boundary conditions, loads and absorbing inputs (those are compared where the first stage
+/// evaluated them, by `run::run_from_state`). History rows must come every as many steps (checked
+/// on the prepared models): the state carries the first stage's rows and filter.
+fn acts_after_first_stage(path: &[String]) -> bool {
+    let p: Vec<&str> = path.iter().map(String::as_str).collect();
+    match p.as_slice() {
+        ["title"] | ["motions", ..] | ["output", "vtk" | "frame_interval" | "history_interval"] => true,
+        ["stage", k, ..] => *k != "0",
+        ["bc" | "load", _, "value" | "sine" | "table", ..] => true,
+        ["absorbing", _, "input_x" | "input_z", ..] => true,
+        _ => false,
+    }
+}
+
+fn shown(v: Option<&serde_json::Value>) -> String {
+    let text = v.map_or_else(|| "(not given)".to_string(), |v| v.to_string());
+    if text.chars().count() > 60 {
+        format!("{}...", text.chars().take(57).collect::<String>())
+    } else {
+        text
+    }
+}
+
+/// The first field in which case `here` differs from case `saved` where it matters before the
+/// end of the first stage: (dotted path, saved value, value here); `None` if none does.
+pub fn case_difference(saved: &str, here: &str) -> Result<Option<(String, String, String)>> {
+    fn walk(a: Option<&serde_json::Value>, b: Option<&serde_json::Value>, path: &mut Vec<String>) -> Option<(String, String, String)> {
+        use serde_json::Value;
+        if acts_after_first_stage(path) {
+            return None;
+        }
+        let name = |path: &[String]| path.iter().fold(String::new(), |s, p| if p.parse::<usize>().is_ok() { format!("{s}[{p}]") } else if s.is_empty() { p.clone() } else { format!("{s}.{p}") });
+        let is_stage = path.len() == 1 && path[0] == "stage";
+        let keys: Vec<String> = match (a, b) {
+            (Some(Value::Object(x)), Some(Value::Object(y))) => x.keys().chain(y.keys()).cloned().collect::<std::collections::BTreeSet<_>>().into_iter().collect(),
+            // Stages after the first may be added or removed.
+            (Some(Value::Array(x)), Some(Value::Array(y))) if x.len() == y.len() || is_stage => {
+                let n = if is_stage { x.len().min(y.len()).min(1) } else { x.len() };
+                (0..n).map(|k| k.to_string()).collect()
+            }
+            (Some(Value::Number(x)), Some(Value::Number(y))) if x.as_f64() == y.as_f64() => return None,
+            _ if a == b => return None,
+            _ => return Some((name(path), shown(a), shown(b))),
+        };
+        fn get<'v>(v: Option<&'v Value>, k: &str) -> Option<&'v Value> {
+            match v {
+                Some(Value::Object(m)) => m.get(k),
+                Some(Value::Array(xs)) => k.parse::<usize>().ok().and_then(|i| xs.get(i)),
+                _ => None,
+            }
+        }
+        for k in keys {
+            let (x, y) = (get(a, &k), get(b, &k));
+            path.push(k);
+            let found = walk(x, y, path);
+            path.pop();
+            if found.is_some() {
+                return found;
+            }
+        }
+        None
+    }
+    let (a, b) = (case_tree(saved)?, case_tree(here)?);
+    Ok(walk(Some(&a), Some(&b), &mut Vec::new()))
+}
+
 /// serde of a `OnceLock<f64>` (a cached value: stored, so that a restored law reports the very
 /// value it had, not one recomputed from a state that has moved on since it was cached).
 pub mod once {
@@ -176,6 +251,24 @@ mod tests {
         assert!(err.starts_with(&format!("checkpoint = c.bin: written by exdem 0.0.1 (format 1), this is exdem {VERSION} (format 1)")), "{err}");
         let err = decode::<State>(b"PK\x03\x04 something else", "c.bin").unwrap_err().to_string();
         assert!(err.contains("not an exdem checkpoint"), "{err}");
+    }
+
+    #[test]
+    fn cases_differ_only_where_it_matters_before_the_first_stage_ends() {
+        let base = "title = 'a'\n[[material]]\nE = 3.0e8\n[[bc]]\ngroup = 'g'\nkind = 'velocity'\nvalue = 1.0\n[[stage]]\nname = 'gravity'\nduration = 0.3\n[[stage]]\nname = 'shake'\nduration = 2\n";
+        let later = base.replace("title = 'a'", "title = 'b'").replace("value = 1.0", "value = 2.0").replace("duration = 2\n", "duration = 5\n[[stage]]\nname = 'tail'\nsteps = 9\n");
+        assert_eq!(case_difference(base, &later).unwrap(), None);
+        // The same case as JSON, E written as an integer.
+        let json = r#"{"title": "c", "material": [{"E": 300000000}], "bc": [{"group": "g", "kind": "velocity"}], "stage": [{"name": "gravity", "duration": 0.3}]}"#;
+        assert_eq!(case_difference(base, json).unwrap(), None);
+        let d = case_difference(base, &base.replace("E = 3.0e8", "E = 2.0e8")).unwrap();
+        assert_eq!(d, Some(("material[0].E".into(), "300000000.0".into(), "200000000.0".into())));
+        let d = case_difference(base, &base.replace("duration = 0.3", "duration = 0.4")).unwrap().unwrap();
+        assert_eq!(d.0, "stage[0].duration");
+        let d = case_difference(base, &base.replace("kind = 'velocity'", "kind = 'acceleration'")).unwrap().unwrap();
+        assert_eq!(d.0, "bc[0].kind");
+        let d = case_difference(base, &format!("{base}[[sensor]]\nname = 's'\ngroup = 'g'\n")).unwrap().unwrap();
+        assert_eq!((d.0.as_str(), d.1.as_str()), ("sensor", "(not given)"));
     }
 
     #[test]

@@ -22,11 +22,16 @@ pub struct RunOptions {
     /// Simulated seconds between checkpoints (`out_dir/checkpoint.bin`, replaced each time);
     /// `None`: no checkpoints (on a resumed run: the interval the checkpoint was written with).
     pub checkpoint_every: Option<f64>,
+    /// Run the first (gravity) stage only and save its end state here, for runs of this case or
+    /// of cases that differ from it only after that stage ([`run_from_state`]).
+    pub save_state: Option<PathBuf>,
+    /// Set by [`run_from_state`]: which state the run started from, for the summary.
+    pub initial_state: Option<serde_json::Value>,
 }
 
 impl RunOptions {
     pub fn new(out_dir: PathBuf, progress: bool, case_text: String) -> RunOptions {
-        RunOptions { out_dir, progress, case_text, checkpoint_every: None }
+        RunOptions { out_dir, progress, case_text, checkpoint_every: None, save_state: None, initial_state: None }
     }
 }
 
@@ -52,6 +57,9 @@ struct Cursor {
     /// Steps between checkpoints.
     checkpoint_steps: u64,
     histories: HistoryState,
+    /// A saved gravity state's history files up to here (energy, then each sensor), copied into
+    /// a run started from it so that its histories are the whole run's; `None` in a checkpoint.
+    rows: Option<Vec<Vec<u8>>>,
 }
 
 /// The part of [`Histories`] that is state: the filter's samples and waiting rows, and the
@@ -94,6 +102,11 @@ impl Checkpoint {
     pub fn is_run(&self) -> bool {
         self.cursor.is_some()
     }
+
+    /// Whether it is a gravity state (`exdem run --save-state`), to start other runs from.
+    pub fn is_state(&self) -> bool {
+        self.cursor.as_ref().is_some_and(|c| c.rows.is_some())
+    }
 }
 
 /// Steps between checkpoints for `every` simulated seconds (at least one step).
@@ -112,6 +125,13 @@ const ENERGY_COLUMNS: [&str; 15] = [
 
 fn io(path: &Path, e: std::io::Error) -> Error {
     Error::Io(format!("{}: {e}", path.display()))
+}
+
+/// The first `n` bytes of a history file (synced before).
+fn read_prefix(path: &Path, n: u64) -> Result<Vec<u8>> {
+    let mut bytes = std::fs::read(path).map_err(|e| io(path, e))?;
+    bytes.truncate(n as usize);
+    Ok(bytes)
 }
 
 /// Write one VTK frame of the current state.
@@ -450,6 +470,9 @@ pub fn load_checkpoint(out_dir: &Path) -> Result<Checkpoint> {
     if !c.is_run() {
         return Err(Error::input("--resume", path.display(), "holds a model saved with Simulation.save, not a run's checkpoint: it has no stage, history or output state to go on from"));
     }
+    if c.is_state() {
+        return Err(Error::input("--resume", path.display(), "holds a gravity state (--save-state), not a checkpoint: start a run from it with --initial-state"));
+    }
     Ok(c)
 }
 
@@ -460,11 +483,120 @@ pub fn load_checkpoint(out_dir: &Path) -> Result<Checkpoint> {
 pub fn resume(opts: &RunOptions, interrupted: &(dyn Fn() -> bool + Sync)) -> Result<serde_json::Value> {
     let Checkpoint { case_text, mut prepared, cursor } = load_checkpoint(&opts.out_dir)?;
     let (step, time) = (prepared.sim.step, prepared.sim.time);
-    let opts = RunOptions { out_dir: opts.out_dir.clone(), progress: opts.progress, case_text, checkpoint_every: opts.checkpoint_every };
+    let opts = RunOptions { checkpoint_every: opts.checkpoint_every, ..RunOptions::new(opts.out_dir.clone(), opts.progress, case_text) };
     let elements = prepared.sim.model.elements.len();
     let mut summary = crate::threads::run_sized(elements, || run_from(&mut prepared, &opts, cursor, interrupted))?;
     summary["resumed_from"] = json!({"step": step, "time": time});
     Ok(summary)
+}
+
+/// Run case `b` (prepared, its text in `opts.case_text`) from the gravity state at `state`
+/// (written by a run with [`RunOptions::save_state`]), skipping the first stage: the state's
+/// model, laws, integrator and histories, with `b`'s motions, later stages and frame output.
+/// The two cases may differ only in what acts after the first stage (see
+/// [`crate::checkpoint::case_difference`]); anything else is refused with one line naming it.
+/// Every history, frame and final state is then the one `b` run whole would write (with the
+/// same thread count), but that frames of the first stage are not written.
+pub fn run_from_state(b: Prepared, state: &Path, opts: &RunOptions, interrupted: &(dyn Fn() -> bool + Sync)) -> Result<serde_json::Value> {
+    let refuse = |rule: String| Error::input("initial_state", state.display(), rule);
+    let c: Checkpoint = crate::checkpoint::load(state)?;
+    let Checkpoint { case_text, prepared: mut p, cursor: Some(mut cursor) } = c else {
+        return Err(refuse("not a gravity state: it was written by Simulation.save; write one with exdem run --save-state".into()));
+    };
+    let Some(rows) = cursor.rows.take() else {
+        return Err(refuse("a run's checkpoint, not a gravity state: continue it with --resume, or write a state with exdem run --save-state".into()));
+    };
+    if let Some((field, there, here)) = crate::checkpoint::case_difference(&case_text, &opts.case_text)? {
+        return Err(refuse(format!(
+            "saved by a case with {field} = {there}, this case has {here}; a run starts from another case's gravity state only if they differ in motions, stages after the first, title or frame output"
+        )));
+    }
+    if p.sim.dt.to_bits() != b.sim.dt.to_bits() {
+        return Err(refuse(format!("saved with dt = {:e} s, this case has dt = {:e} s; the time step must be the same", p.sim.dt, b.sim.dt)));
+    }
+    if p.history_every != b.history_every {
+        return Err(refuse(format!(
+            "saved with history rows every {} steps, this case writes them every {} (output.history_interval; its default, 2000 rows over the run, changes with the later stages: give it)",
+            p.history_every, b.history_every
+        )));
+    }
+    same_over_first_stage(&p, &b).map_err(refuse)?;
+    // The state's model and laws, with what of b acts from now on.
+    p.sim.conditions = b.sim.conditions;
+    p.sim.loads = b.sim.loads;
+    p.sim.absorbing = b.sim.absorbing;
+    (p.title, p.stages, p.motions, p.vtk, p.frame_every) = (b.title, b.stages, b.motions, b.vtk, b.frame_every);
+    // The frames b would have written in the first stage: the initial one and every frame_every steps.
+    cursor.frame = 1 + (p.sim.step / p.frame_every) as usize;
+    cursor.frames.clear();
+    if let Some(next) = p.stages.get(1).cloned() {
+        cursor.equilibrium = next.until_unbalanced.map(|_| false);
+        p.enter_stage(&next);
+    }
+    let out = &opts.out_dir;
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    clear_outputs(out, None)?;
+    // The first stage's history rows, so that every history is the whole run's.
+    let names = std::iter::once("energy.csv".to_string()).chain(p.sensors.iter().map(|s| format!("sensor_{}.csv", s.name)));
+    for (name, bytes) in names.zip(&rows) {
+        write_atomic(&out.join(&name), bytes).map_err(|e| io(&out.join(&name), e))?;
+    }
+    let info = json!({
+        "path": state.display().to_string(),
+        "input_sha256": format!("{:x}", Sha256::digest(case_text.as_bytes())),
+        "step": p.sim.step,
+        "time": p.sim.time,
+    });
+    let opts = RunOptions { checkpoint_every: opts.checkpoint_every, initial_state: Some(info), ..RunOptions::new(out.clone(), opts.progress, opts.case_text.clone()) };
+    let elements = p.sim.model.elements.len();
+    crate::threads::run_sized(elements, || run_from(&mut p, &opts, Some(cursor), interrupted))
+}
+
+/// Whether b's time functions (prescribed motions, loads, absorbing inputs) take the values the
+/// state's took at every time the integrator evaluated them in the first stage: the half steps'
+/// ends and middles (velocities at t, accelerations and drives at t − h/2, see
+/// `Simulation::kick`), time summed step by step as the integrator sums it.
+fn same_over_first_stage(a: &Prepared, b: &Prepared) -> std::result::Result<(), String> {
+    let (sa, sb) = (&a.sim, &b.sim);
+    let count = |what: &str, x: usize, y: usize| if x == y { Ok(()) } else { Err(format!("saved with {x} {what}, this case has {y}")) };
+    count("boundary conditions", sa.conditions.len(), sb.conditions.len())?;
+    count("loads", sa.loads.len(), sb.loads.len())?;
+    count("absorbing edges", sa.absorbing.len(), sb.absorbing.len())?;
+    let differ = sa.conditions.iter().zip(&sb.conditions).any(|(x, y)| x.prescription != y.prescription)
+        || sa.loads.iter().zip(&sb.loads).any(|(x, y)| x.function != y.function)
+        || sa.absorbing.iter().zip(&sb.absorbing).any(|(x, y)| x.input != y.input);
+    if !differ {
+        return Ok(());
+    }
+    if !sa.free_field.is_empty() {
+        // Their columns copied the base motion when the model was built.
+        return Err("the motions differ and the model has free-field sides, whose columns keep the motion they were built with; a state with free-field sides serves only cases with the same motions".into());
+    }
+    let dt = sa.dt;
+    let (mut t, h) = (0.0f64, 0.5 * dt);
+    for _ in 0..sa.step {
+        for end in [t + 0.5 * dt, t + dt] {
+            for (k, (x, y)) in sa.conditions.iter().zip(&sb.conditions).enumerate() {
+                let (p, q) = (x.prescription.over_half_step(end, h), y.prescription.over_half_step(end, h));
+                if p.0 != q.0 || p.1.to_bits() != q.1.to_bits() {
+                    return Err(format!("bc[{k}] (group {}) prescribes {:e} at t = {end:e} s in the first stage, the state's case {:e}: a motion must start after the first stage", y.group, q.1, p.1));
+                }
+            }
+            let functions = sa.loads.iter().map(|l| (Some(&l.function), "load")).zip(sb.loads.iter().map(|l| Some(&l.function)));
+            let inputs = sa.absorbing.iter().flat_map(|x| x.input.iter().map(|f| (f.as_ref(), "absorbing"))).zip(sb.absorbing.iter().flat_map(|y| y.input.iter().map(|f| f.as_ref())));
+            for ((x, what), y) in functions.chain(inputs) {
+                let (p, q) = (x.map(|f| f.at(end - 0.5 * h)), y.map(|f| f.at(end - 0.5 * h)));
+                if p.map(f64::to_bits) != q.map(f64::to_bits) {
+                    return Err(format!("a {what} time function differs at t = {:e} s in the first stage from the state's case's: a motion must start after the first stage", end - 0.5 * h));
+                }
+            }
+        }
+        t += dt;
+    }
+    if t.to_bits() != sa.time.to_bits() {
+        return Err(format!("the first stage ended at t = {:e} s, not where {} steps of dt end ({t:e} s); the motions cannot be compared over it", sa.time, sa.step));
+    }
+    Ok(())
 }
 
 fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interrupted: &dyn Fn() -> bool) -> Result<serde_json::Value> {
@@ -506,7 +638,7 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
 
     let summary = |p: &Prepared, stages: &Vec<serde_json::Value>, status: &str, message: Option<String>, frames: usize, warnings: &[String]| {
         let c = &p.critical;
-        json!({
+        let mut v = json!({
             "exdem_version": env!("CARGO_PKG_VERSION"),
             "title": p.title,
             "input_sha256": hash,
@@ -538,7 +670,14 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
                 "stage": p.stages.iter().map(|s| &s.name).collect::<Vec<_>>(),
             },
             "energy": energy_json(&p.sim.energy()),
-        })
+        });
+        if let Some(from) = &opts.initial_state {
+            v["initial_state"] = from.clone();
+        }
+        if let Some(path) = &opts.save_state {
+            v["saved_state"] = json!(path.display().to_string());
+        }
+        v
     };
     let write_summary = |v: &serde_json::Value| {
         let path = out.join("summary.json");
@@ -675,6 +814,7 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
                     progress_position: bar.position(),
                     checkpoint_steps: every,
                     histories,
+                    rows: None,
                 });
                 let saved = cursor.and_then(|cursor| {
                     let state = CheckpointRef { case_text: &opts.case_text, prepared: p, cursor: Some(&cursor) };
@@ -704,6 +844,36 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
         if let Err(e) = write_summary(&summary(p, &stage_reports, "running", None, frame, &warnings)) {
             status = "failed".into();
             failure = Some(e);
+            break;
+        }
+        if let (0, Some(path)) = (k, &opts.save_state) {
+            // At the stage boundary: the next stage is not entered (a run from the state enters its own).
+            let saved = hist.state().and_then(|histories| {
+                let mut rows = vec![read_prefix(&out.join("energy.csv"), histories.energy_bytes)?];
+                for (path, &n) in hist.paths.iter().zip(&histories.sensor_bytes) {
+                    rows.push(read_prefix(path, n)?);
+                }
+                let cursor = Cursor {
+                    stage: 1,
+                    next_step: 1,
+                    stage_first_step: p.sim.step,
+                    equilibrium: None,
+                    stage_reports: stage_reports.clone(),
+                    warnings: warnings.clone(),
+                    frame,
+                    frames: Vec::new(),
+                    origin,
+                    progress_position: bar.position(),
+                    checkpoint_steps: 0,
+                    histories,
+                    rows: Some(rows),
+                };
+                crate::checkpoint::save(&CheckpointRef { case_text: &opts.case_text, prepared: p, cursor: Some(&cursor) }, path)
+            });
+            if let Err(e) = saved {
+                status = "failed".into();
+                failure = Some(e);
+            }
             break;
         }
     }
@@ -834,6 +1004,49 @@ mod tests {
         assert_eq!(again["status"], "completed");
         assert_eq!(outputs(&stopped), outputs(&full));
         for dir in [full, stopped] {
+            std::fs::remove_dir_all(dir).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_run_from_another_cases_gravity_state_writes_the_whole_runs_files() {
+        let (whole, saver, from) = (temp_dir("whole"), temp_dir("saver"), temp_dir("from"));
+        // Case b differs from the saving case only after its first stage: the second stage's
+        // length and damping, the frame interval.
+        let b = CASE.replace("steps = 1500", "steps = 1200").replace("ratio = 0.02", "ratio = 0.03").replace("frame_interval = 5e-4", "frame_interval = 3e-4");
+        let first = run(&mut CaseFile::from_toml(&b).unwrap().prepare().unwrap(), &RunOptions::new(whole.clone(), false, b.clone()), &|| false).unwrap();
+        let state = saver.join("state.bin");
+        let opts = RunOptions { save_state: Some(state.clone()), ..RunOptions::new(saver.clone(), false, CASE.into()) };
+        let saved = run(&mut prepared(), &opts, &|| false).unwrap();
+        assert_eq!(saved["steps"], 300, "the saving run stops after its first stage");
+        let c: Checkpoint = crate::checkpoint::load(&state).unwrap();
+        assert!(c.is_state() && c.prepared.sim.model.links.len() > 100);
+        let again = run_from_state(CaseFile::from_toml(&b).unwrap().prepare().unwrap(), &state, &RunOptions::new(from.clone(), false, b.clone()), &|| false).unwrap();
+        assert_eq!(again["initial_state"]["step"], 300);
+        for key in ["steps", "time", "frames", "energy", "broken_links", "input_sha256", "status", "warnings", "motions"] {
+            assert_eq!(again[key], first[key], "{key}");
+        }
+        // Every file but the series is the whole run's; the frames are those after the first stage.
+        let full: std::collections::BTreeMap<String, Vec<u8>> = outputs(&whole).into_iter().collect();
+        let part = outputs(&from);
+        let frames = |files: &[(String, Vec<u8>)]| files.iter().filter(|(n, _)| n.starts_with("vtk/")).count();
+        assert_eq!(frames(&part), frames(&outputs(&whole)) - (1 + 300 / CaseFile::from_toml(&b).unwrap().prepare().unwrap().frame_every as usize));
+        assert!(part.iter().any(|(n, _)| n == "/energy.csv") && part.iter().any(|(n, _)| n == "/sensor_grain.csv"));
+        for (name, bytes) in &part {
+            if name != "/elements.pvd" {
+                assert!(full.get(name) == Some(bytes), "{name} differs from the whole run's");
+            }
+        }
+        // What acts in the first stage must be the same: a material, the pull's ramp (it starts at 0 s).
+        for (changed, named) in [(CASE.replace("E = 3.0e10", "E = 3.1e10"), "material[0].E = 30000000000.0"), (CASE.replace("value = [0.0, 2.0]", "value = [0.0, 3.0]"), "bc[2] (group rebar.end) prescribes")] {
+            let err = run_from_state(CaseFile::from_toml(&changed).unwrap().prepare().unwrap(), &state, &RunOptions::new(from.clone(), false, changed.clone()), &|| false).unwrap_err().to_string();
+            assert!(err.starts_with("initial_state = ") && err.contains(named) && !err.contains('\n'), "{err}");
+        }
+        // A state is not a checkpoint, nor the other way round.
+        std::fs::copy(&state, saver.join(CHECKPOINT)).unwrap();
+        let err = resume(&RunOptions::new(saver.clone(), false, String::new()), &|| false).unwrap_err().to_string();
+        assert!(err.contains("holds a gravity state"), "{err}");
+        for dir in [whole, saver, from] {
             std::fs::remove_dir_all(dir).unwrap();
         }
     }
