@@ -46,6 +46,8 @@ def run(
     *,
     checkpoint_every: float | None = None,
     resume: bool = False,
+    save_state: str | Path | None = None,
+    initial_state: str | Path | None = None,
 ) -> dict:
     """Run every stage of ``case`` and write results into ``out``; returns the summary dict.
 
@@ -61,9 +63,20 @@ def run(
     summary returned has ``resumed_from``: the checkpoint's step and time). With ``case`` None
     the checkpoint must exist; with a case it must be that case's (else an InputError), and
     without a checkpoint the case runs from the start.
+
+    ``save_state`` (a path): run the first (gravity) stage only and save its end state there,
+    atomically. ``initial_state`` (such a path): skip the first stage and start from that state,
+    which may be of another case that differs only in what acts after it (motions starting after
+    it, later stages, title, frame output; any other difference is an InputError naming the
+    field). Every history, frame and final state is then what the whole run writes (bit for bit,
+    with the same thread count), but that the first stage's frames are not written; the summary
+    has ``initial_state`` (path, step, time, the saving case's ``input_sha256``). See
+    docs/checkpoint.md.
     """
     out = Path(out)
     every = None if checkpoint_every is None else _real("checkpoint_every", checkpoint_every)
+    if resume and (save_state is not None or initial_state is not None):
+        raise _core.InputError("resume = True: a resumed run goes on as it was started; save_state and initial_state are for a new run")
     if resume and case is None:
         return _core.resume_run(str(out), progress=progress, checkpoint_every=every)
     if case is None:
@@ -79,7 +92,9 @@ def run(
         return _core.resume_run(str(out), progress=progress, checkpoint_every=every)
     out.mkdir(parents=True, exist_ok=True)
     _write_motion_histories(out, histories)
-    return _core.run_case(text, str(out), format=fmt, progress=progress, checkpoint_every=every)
+    return _core.run_case(text, str(out), format=fmt, progress=progress, checkpoint_every=every,
+                          save_state=None if save_state is None else str(save_state),
+                          initial_state=None if initial_state is None else str(initial_state))
 
 
 def _write_motion_histories(out: Path, histories: dict) -> None:

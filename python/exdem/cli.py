@@ -24,6 +24,8 @@ def _finite(x):
 def _cmd_run(args) -> int:
     # The engine draws a bar on a terminal and prints a plain progress line every 10 s otherwise.
     if args.resume is not None:
+        if args.save_state is not None or args.initial_state is not None:
+            raise InputError(f"--resume = {args.resume}: a resumed run goes on as it was started; --save-state and --initial-state are for a new run")
         if args.case is not None or args.out is not None:
             raise InputError(f"--resume = {args.resume}: give either CASE --out DIR or --resume DIR (the checkpoint holds the case), not both")
         args.out = args.resume
@@ -33,7 +35,13 @@ def _cmd_run(args) -> int:
     elif args.case is None or args.out is None:
         raise InputError("run: give a case and --out DIR (exdem run CASE.toml --out DIR), or --resume DIR")
     else:
-        summary = run(args.case, args.out, progress=True, checkpoint_every=args.checkpoint_every)
+        summary = run(args.case, args.out, progress=True, checkpoint_every=args.checkpoint_every,
+                      save_state=args.save_state, initial_state=args.initial_state)
+        if args.initial_state is not None:
+            s = summary["initial_state"]
+            print(f"started from the gravity state {args.initial_state} at step {s['step']} (t = {s['time']:.6g} s)")
+        if args.save_state is not None:
+            print(f"gravity state (the end of stage {summary['stages'][0]['name']}) saved to {args.save_state}")
     for s in summary["stages"]:
         if s.get("equilibrium"):
             print(f"stage {s['name']}: until_unbalanced = {s['until_unbalanced']:g} {s['equilibrium']} (unbalanced ratio {s['unbalanced_ratio']:.2e} after {s['steps']} steps)")
@@ -171,6 +179,11 @@ def main(argv: list[str] | None = None) -> int:
                    help="keep OUT/checkpoint.bin, the whole state of the run, replaced every T simulated seconds (docs/checkpoint.md)")
     p.add_argument("--resume", type=Path, metavar="DIR",
                    help="go on from DIR/checkpoint.bin of a run that was stopped; its outputs end as the uninterrupted run's")
+    p.add_argument("--save-state", type=Path, metavar="STATE.bin",
+                   help="run the first (gravity) stage only and save its end state, to start runs from (docs/checkpoint.md)")
+    p.add_argument("--initial-state", type=Path, metavar="STATE.bin",
+                   help="start from a saved gravity state of this case or of one that differs only after its first stage; "
+                        "the outputs are the whole run's but the first stage's frames")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("check", help="validate a case file and print the model summary")
     p.add_argument("case", type=Path)

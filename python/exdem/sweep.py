@@ -54,7 +54,7 @@ import numpy as np
 
 from ._core import InputError
 
-TOP_KEYS = ("case", "name", "motion", "axes", "run", "intensity", "edp")
+TOP_KEYS = ("case", "name", "motion", "axes", "run", "intensity", "edp", "shared_gravity")
 MOTION_TABLE_KEYS = ("fields", "tail")
 INTENSITY_KEYS = ("period", "damping", "normalise", "mce")
 EDP_KEYS = ("surface", "drift", "drift_height", "collapse_drift")
@@ -102,6 +102,7 @@ class Sweep:
     axis_names: list[str]
     intensity: dict = field(default_factory=dict)
     edp: dict = field(default_factory=dict)
+    shared_gravity: bool = True  # runs of one model start from one saved gravity state
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -180,7 +181,10 @@ def load_sweep(path: str | Path) -> Sweep:
     _check_edp(edp, base)
     if "record" in names and not fields:
         raise _err("axes.record", "record", "the base case has no motion spec for the records to replace")
-    return Sweep(path.resolve(), name, case_path, base, fields, tail, runs, names, intensity, edp)
+    shared = doc.get("shared_gravity", True)
+    if not isinstance(shared, bool):
+        raise _err("shared_gravity", shared, "must be true (runs of one model start from one saved gravity state) or false")
+    return Sweep(path.resolve(), name, case_path, base, fields, tail, runs, names, intensity, edp, shared)
 
 
 def _table(doc: dict, key: str, known: tuple) -> dict:
@@ -403,6 +407,39 @@ def case_key(case: dict) -> str:
     return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:KEY_CHARS]
 
 
+# What a run may change and still start from another run's gravity state (the engine checks the
+# same, exdem.run(initial_state=...)): the title, stages after the first, frame output and its
+# motion specs, when each starts after the first stage. Tables given as such stay in the key.
+_MOTION_KEYS = {"bc": ("motion",), "absorbing": ("input_x_motion", "input_z_motion")}
+
+
+def gravity_key(case: dict) -> str | None:
+    """Short SHA-256 of what determines a run's gravity state (its first stage's end), or None
+    when its motions may act within that stage (a delay shorter than the stage, or a first stage
+    given in steps), so that it runs whole. Runs with one key start from one saved state."""
+    stages = case.get("stage") or []
+    first = stages[0] if stages and isinstance(stages[0], dict) else {}
+    if not _is_number(first.get("duration")):
+        return None
+    doc = copy.deepcopy(case)
+    for section, keys in _MOTION_KEYS.items():
+        for item in doc.get(section) or []:
+            for key in keys:
+                spec = item.pop(key, None) if isinstance(item, dict) else None
+                if isinstance(spec, dict) and float(spec.get("delay", 0.0)) < float(first["duration"]):
+                    return None
+    for key in ("title", "motions"):
+        doc.pop(key, None)
+    output = dict(doc.get("output") or {})
+    for key in ("vtk", "frame_interval"):
+        output.pop(key, None)
+    if "history_interval" not in output:  # its default (2000 rows over the run) counts every stage
+        output["stage_lengths"] = [[s.get("duration"), s.get("steps")] for s in stages if isinstance(s, dict)]
+    doc["output"] = output
+    doc["stage"] = stages[:1]
+    return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:KEY_CHARS]
+
+
 @dataclass
 class Run:
     index: int
@@ -556,11 +593,40 @@ def _show_values(values: dict) -> str:
 # ---------------------------------------------------------------------------------------------
 
 
-def execute(run: dict, runs_dir: str, edp: dict, threads: int = 1) -> dict:
+def gravity_state(case: dict, states_dir: str, key: str, threads: int = 1) -> dict:
+    """The gravity state of ``case`` at ``states_dir/<key>.bin``: the file there if it reads back
+    as a state, else computed (the case's first stage, through a temporary folder; the state is
+    written atomically). Returns ``{"path", "error", "unstable"}``; a failure is returned, not
+    raised, and recorded by every run of the group."""
+    os.environ.setdefault("RAYON_NUM_THREADS", str(threads))
+    from . import api
+    from ._core import UnstableError, state_info
+
+    path = Path(states_dir) / f"{key}.bin"
+    try:
+        state_info(str(path))
+        return {"path": str(path), "error": "", "unstable": False}
+    except Exception:  # noqa: BLE001 - missing, truncated, another version's: computed again
+        pass
+    tmp = Path(states_dir) / f".tmp-{key}-{uuid.uuid4().hex[:8]}"
+    try:
+        api.run(case, tmp, progress=False, save_state=path)
+        return {"path": str(path), "error": "", "unstable": False}
+    except UnstableError as e:
+        return {"path": None, "error": f"gravity state: {_first_line(e)}", "unstable": True}
+    except Exception as e:  # noqa: BLE001
+        return {"path": None, "error": f"gravity state: {type(e).__name__}: {_first_line(e)}", "unstable": False}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def execute(run: dict, runs_dir: str, edp: dict, threads: int = 1, state: dict | None = None) -> dict:
     """Run one resolved case into ``runs_dir/<key>/`` (through a temporary folder renamed when
-    complete) and return its row. A failure of the run is part of the row, never raised."""
+    complete) and return its row. A failure of the run is part of the row, never raised.
+    ``state``: the result of :func:`gravity_state` for the run's group, to start from."""
     os.environ.setdefault("RAYON_NUM_THREADS", str(threads))  # before the engine's pool starts
     from . import api
+    from ._core import InputError as CoreInputError
     from ._core import UnstableError
 
     key = run["key"]
@@ -575,7 +641,18 @@ def execute(run: dict, runs_dir: str, edp: dict, threads: int = 1) -> dict:
     start = time.perf_counter()
     unstable = False
     try:
-        api.run(run["case"], tmp, progress=False)
+        if state is not None and state["path"] is None:  # the group's gravity stage failed: so does this run
+            row.update(status="failed", error=state["error"])
+            unstable = state["unstable"]
+        elif state is not None:
+            try:
+                api.run(run["case"], tmp, progress=False, initial_state=state["path"])
+            except CoreInputError as e:
+                if not str(e).startswith("initial_state = "):
+                    raise
+                api.run(run["case"], tmp, progress=False)  # the engine found the models differ: run whole
+        else:
+            api.run(run["case"], tmp, progress=False)
     except UnstableError as e:
         row.update(status="failed", error=_first_line(e))
         unstable = True
@@ -759,7 +836,7 @@ def run_sweep(
     with _lock(out):
         runs_dir = out / "runs"
         runs_dir.mkdir(exist_ok=True)
-        for stale in runs_dir.glob(".tmp-*"):  # left by a run whose worker or sweep was killed
+        for stale in [*runs_dir.glob(".tmp-*"), *(out / "states").glob(".tmp-*")]:  # left by a killed worker or sweep
             shutil.rmtree(stale, ignore_errors=True)
         todo = []
         for r in runs:
@@ -825,8 +902,15 @@ def _submit_all(client, todo: list[Run], sweep: Sweep, runs_dir: Path, threads: 
     from distributed import wait
 
     futures = {}
+    states = {}  # gravity key -> the future of its state task, one per distinct model
+    states_dir = runs_dir.parent / "states"
     for r in todo:
-        f = client.submit(execute, _task(r, sweep), str(runs_dir.resolve()), sweep.edp, threads, key=f"exdem-run-{r.key}", pure=False)
+        g = gravity_key(r.case) if sweep.shared_gravity and len(sweep.base.get("stage") or []) > 1 else None
+        if g is not None and g not in states:
+            states_dir.mkdir(exist_ok=True)
+            states[g] = client.submit(gravity_state, r.case, str(states_dir.resolve()), g, threads, key=f"exdem-gravity-{g}", pure=False)
+        state = states.get(g)
+        f = client.submit(execute, _task(r, sweep), str(runs_dir.resolve()), sweep.edp, threads, state, key=f"exdem-run-{r.key}", pure=False)
         futures[f] = r
     lost = {}
     pending = set(futures)

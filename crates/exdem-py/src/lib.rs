@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use exdem_core::case::{CaseFile, Prepared};
-use exdem_core::run::{resume, run, write_frame, Checkpoint, CheckpointRef, RunOptions};
+use exdem_core::run::{resume, run, run_from_state, write_frame, Checkpoint, CheckpointRef, RunOptions};
 use exdem_core::simulation::Damping;
 use exdem_core::Error;
 
@@ -43,14 +43,33 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
 }
 
 /// Run a whole case, writing results to `out_dir`; returns the summary as a dict. With
-/// `checkpoint_every` (simulated seconds) it also keeps `out_dir/checkpoint.bin` up to date.
+/// `checkpoint_every` (simulated seconds) it also keeps `out_dir/checkpoint.bin` up to date;
+/// with `save_state` it runs the first stage only and saves its end state there; with
+/// `initial_state` it starts from such a state (of this case or one differing only after it).
 #[pyfunction]
-#[pyo3(signature = (text, out_dir, format = "toml", progress = true, checkpoint_every = None))]
-fn run_case<'py>(py: Python<'py>, text: &str, out_dir: PathBuf, format: &str, progress: bool, checkpoint_every: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
+#[pyo3(signature = (text, out_dir, format = "toml", progress = true, checkpoint_every = None, save_state = None, initial_state = None))]
+#[allow(clippy::too_many_arguments)]
+fn run_case<'py>(
+    py: Python<'py>, text: &str, out_dir: PathBuf, format: &str, progress: bool, checkpoint_every: Option<f64>, save_state: Option<PathBuf>, initial_state: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
     let mut prepared = prepare(text, format)?;
-    let opts = RunOptions { out_dir, progress, case_text: text.to_string(), checkpoint_every };
-    let summary = watched(py, |interrupted| run(&mut prepared, &opts, interrupted)).map_err(to_py)?;
+    let opts = RunOptions { checkpoint_every, save_state, ..RunOptions::new(out_dir, progress, text.to_string()) };
+    let summary = match initial_state {
+        Some(state) => watched(py, |interrupted| run_from_state(prepared, &state, &opts, interrupted)),
+        None => watched(py, |interrupted| run(&mut prepared, &opts, interrupted)),
+    }
+    .map_err(to_py)?;
     json_to_py(py, &summary)
+}
+
+/// The step and time of the gravity state at `path` (an InputError if it is unreadable or not a state).
+#[pyfunction]
+fn state_info(path: PathBuf) -> PyResult<(u64, f64)> {
+    let c: Checkpoint = exdem_core::checkpoint::load(&path).map_err(to_py)?;
+    if !c.is_state() {
+        return Err(to_py(Error::input("initial_state", path.display(), "not a gravity state (exdem run --save-state writes one)")));
+    }
+    Ok((c.prepared.sim.step, c.prepared.sim.time))
 }
 
 /// Run `work` on a thread of its own while this one watches for Ctrl-C and SIGTERM, whose Python
@@ -84,7 +103,7 @@ fn watched<R: Send>(py: Python<'_>, work: impl FnOnce(&(dyn Fn() -> bool + Sync)
 #[pyfunction]
 #[pyo3(signature = (out_dir, progress = true, checkpoint_every = None))]
 fn resume_run<'py>(py: Python<'py>, out_dir: PathBuf, progress: bool, checkpoint_every: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
-    let opts = RunOptions { out_dir, progress, case_text: String::new(), checkpoint_every };
+    let opts = RunOptions { checkpoint_every, ..RunOptions::new(out_dir, progress, String::new()) };
     let summary = watched(py, |interrupted| resume(&opts, interrupted)).map_err(to_py)?;
     json_to_py(py, &summary)
 }
@@ -571,6 +590,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_case, m)?)?;
     m.add_function(wrap_pyfunction!(resume_run, m)?)?;
     m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
+    m.add_function(wrap_pyfunction!(state_info, m)?)?;
     m.add_function(wrap_pyfunction!(check_case, m)?)?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;
     m.add_function(wrap_pyfunction!(verify_ids, m)?)?;
