@@ -128,6 +128,15 @@ BAD_INPUT = {
     "sensor_name_newline": (GOOD + '\n[[sensor]]\nname = "a\\nb"\ngroup = "bottom"\n', 'sensor[0].name = "a\\nb"'),
     "group_name_newline": (edit('group = "bottom"\nkind', 'group = "bot\\ntom"\nkind'), "bc[0].group"),
     "material_name_control": (edit('name = "sand"', 'name = "sa\\u0085nd"'), "\\x85"),
+    # issue 13 item 2: sizes estimated before building, ranges of coordinates, velocities, accelerations
+    "member_rows_1e9": (GOOD + '\n[[member]]\nname = "beam"\nmaterial = "sand"\npoints = [[0, 1], [1, 1]]\ndepth = 0.2\nrows = 1000000000\n', "member[beam].rows = 1000000000: the model would have about 4.330e18 elements"),
+    "lattice_of_millions": (edit("radius = 0.025", "radius = 0.0002"), "region[block].radius = 0.0002: the model would have about 3.608e6 elements"),
+    "random_packing_of_millions": (edit('packing = "hexagonal"', 'packing = "random"\nrmin = 0.0001\nrmax = 0.0002\nporosity = 0.2'), "region[block].rmin = 0.0001: the model would have about 5.457e6 elements"),
+    "elements_far_apart": (GOOD.replace("[[wall]]", '[[region]]\nname = "far"\nmaterial = "sand"\npacking = "explicit"\nx = [5e6]\nz = [0.25]\nr = [0.025]\n\n[[wall]]', 1), "region[far].x = [5.0000e6, 2.2500e-1] to [5.0000e6, 2.7500e-1] m: with the rest of the model"),
+    "element_at_2_64": (GOOD.replace("[[wall]]", '[[region]]\nname = "far"\nmaterial = "sand"\npacking = "explicit"\nx = [18446744073709551616.0]\nz = [0.25]\nr = [0.025]\n\n[[wall]]', 1), "region[far].x[0] = 18446744073709552000: outside the documented range ±1e7 m"),
+    "gravity_1e30": (edit('title = "base"', 'title = "base"\n[model]\ngravity = [0, 1e30]'), "model.gravity[1] = 1e30: outside the documented range ±1e6 m/s²"),
+    "sine_amplitude_1e308": (edit('kind = "fixed"', 'kind = "acceleration"\nsine = { amplitude = 1e308, frequency = 1 }'), "bc[0].sine.amplitude = 1e308: outside the documented range ±1e6 m/s²"),
+    "velocity_1e9": (edit('kind = "fixed"', 'kind = "velocity"\nvalue = 1e9'), "bc[0].value = 1000000000: outside the documented range ±1e5 m/s"),
     "long_value": (edit('packing = "hexagonal"', 'packing = "' + "h" * 20000 + '"'), "region[0].packing"),
 }
 

@@ -484,6 +484,8 @@ def test_elements_flung_to_infinity_are_an_error_not_a_panic(tmp_path):
     ({"output": {"frame_interval": 1e-320}}, "output.frame_interval = 1e-320: a subnormal number"),
     ({"output": {"history_interval": 1e-320}}, "output.history_interval = 1e-320: a subnormal number"),
     ({"sensor": [{"name": "far", "point": [0.2, 1e308]}]}, "sensor[far].point = [0.2, 1e308]: outside the model"),
+    ({"model": {"gravity": [0.0, -1e300]}}, "model.gravity[1] = -1e300: outside the documented range ±1e6 m/s²"),
+    ({"wall": [{"name": "floor", "from": [-1, 0], "to": [2, 0], "material": "rock", "velocity": [1e9, 0]}]}, "wall[floor].velocity[0] = 1000000000: outside the documented range ±1e5 m/s"),
 ])  # fmt: skip
 def test_values_that_would_make_a_run_unstable_or_nan_at_once_are_refused_by_check(change, expected):
     # Were: E = 1e308 "no spring bounds the step", ρ = 1e308 unstable at step 1 of check, a
@@ -498,11 +500,44 @@ def test_a_run_stops_at_the_first_non_finite_step_and_says_where(tmp_path):
     import exdem
     from conftest import small_case
 
+    # A gravity of 1e300 did it; it is refused by check now (outside ±1e6 m/s²), a load of 1e309 N is not.
     with pytest.raises(exdem.UnstableError) as e:
-        exdem.run(small_case(model={"gravity": [0.0, -1e300]}), tmp_path, progress=False)
-    assert str(e.value).startswith("run unstable at step 1 (t = ") and "element 0: moved inf m" in str(e.value)
+        exdem.run(small_case(load=[{"group": "top", "force": [0.0, -1e308], "value": 10.0}]), tmp_path, progress=False)
+    assert str(e.value).startswith("run unstable at step 1 (t = ") and "position or velocity is not finite" in str(e.value)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "failed" and summary["steps"] == 1 and summary["message"] == str(e.value)
+
+
+def _huge_member(**model):
+    from conftest import small_case
+
+    member = {"name": "beam", "material": "rock", "points": [[0, 1], [2, 1]], "depth": 0.2, "rows": 10**9}
+    return small_case(member=[member], **({"model": model} if model else {}))
+
+
+def test_a_model_above_the_size_limit_is_refused_in_every_path_unless_asked_for(tmp_path, cli):
+    # Was: members had no bound (rows = 1e9 aborted on memory). The estimate comes before any
+    # element is built; asked for, the size check lets the case on, here to the member
+    # generator's own bound of 1e7 elements, which holds whatever is asked.
+    import exdem
+
+    refused = "member[beam].rows = 1000000000: the model would have about 8.660e18 elements"
+    hard = "more than 10000000 in one member"
+    for call in (exdem.check, exdem.Simulation, lambda c: exdem.run(c, tmp_path / "out", progress=False)):
+        _one_line_input_error(lambda: call(_huge_member()), refused, "allow_large = true")
+        _one_line_input_error(lambda: call(_huge_member(allow_large=True)), hard)
+    path = tmp_path / "huge.toml"
+    path.write_text(emit(_huge_member()))
+    for args in (("check", path), ("run", path, "--out", tmp_path / "cli")):
+        r = cli(*args, timeout=120)
+        assert r.returncode == 2 and refused in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
+        r = cli(*args, "--allow-large", timeout=120)
+        assert r.returncode == 2 and hard in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
+    # The flag holds for its command only: main() run in this process leaves no trace.
+    from exdem.cli import main
+
+    assert main(["check", str(path), "--allow-large"]) == 2 and "EXDEM_ALLOW_LARGE" not in os.environ
+    _one_line_input_error(lambda: exdem.check(_huge_member()), refused)
 
 
 # --- property-based: Hypothesis over case dicts ---------------------------------------------

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
 import signal
 import sys
@@ -15,6 +16,9 @@ from . import __version__
 from ._core import InputError, UnstableError
 from .api import Simulation, check, run, verify
 from .setup_checks import case_document, setup_warnings
+
+
+ALLOW_LARGE_HELP = "build a model above the size limits (2e6 elements, a contact grid of 1e8 cells), as [model] allow_large = true does"
 
 
 def _finite(x):
@@ -184,9 +188,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--initial-state", type=Path, metavar="STATE.bin",
                    help="start from a saved gravity state of this case or of one that differs only after its first stage; "
                         "the outputs are the whole run's but the first stage's frames")
+    p.add_argument("--allow-large", action="store_true", help=ALLOW_LARGE_HELP)
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("check", help="validate a case file and print the model summary")
     p.add_argument("case", type=Path)
+    p.add_argument("--allow-large", action="store_true", help=ALLOW_LARGE_HELP)
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("verify", help="run the verification suite")
     p.add_argument("ids", nargs="*", help="case ids or prefixes (default: all)")
@@ -234,6 +240,10 @@ def main(argv: list[str] | None = None) -> int:
 
         return bench(argv[1:])
     args = parser.parse_args(argv)
+    # The engine's size check reads it (docs/case-format.md); set for this command only.
+    allow_large, previous = getattr(args, "allow_large", False), os.environ.get("EXDEM_ALLOW_LARGE")
+    if allow_large:
+        os.environ["EXDEM_ALLOW_LARGE"] = "1"
     # SIGTERM (kill, a batch system's time limit) stops a run like Ctrl-C: the engine finishes
     # the step, writes its files and summary.json ("interrupted") and exdem exits with status 4.
     if threading.current_thread() is threading.main_thread():
@@ -270,6 +280,11 @@ def main(argv: list[str] | None = None) -> int:
             raise
         say(f"exdem: error: internal error of the engine (panic: {e}); please report it with the case")
         return 5
+    finally:
+        if allow_large and previous is None:
+            del os.environ["EXDEM_ALLOW_LARGE"]
+        elif allow_large:
+            os.environ["EXDEM_ALLOW_LARGE"] = previous
 
 
 if __name__ == "__main__":

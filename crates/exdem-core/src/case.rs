@@ -94,11 +94,14 @@ pub struct ModelSpec {
     pub gravity: [f64; 2],
     #[serde(default = "cell_area")]
     pub tributary_area: AreaSpec,
+    /// Build a model above the size limits (`MAX_ELEMENTS`, `MAX_GRID_CELLS`).
+    #[serde(default)]
+    pub allow_large: bool,
 }
 
 impl Default for ModelSpec {
     fn default() -> Self {
-        ModelSpec { plane: PlaneSpec::Strain, depth: 1.0, gravity: earth_gravity(), tributary_area: AreaSpec::Cell }
+        ModelSpec { plane: PlaneSpec::Strain, depth: 1.0, gravity: earth_gravity(), tributary_area: AreaSpec::Cell, allow_large: false }
     }
 }
 
@@ -1081,6 +1084,245 @@ impl CaseFile {
     }
 }
 
+/// The most elements a model is built with unless the case asks for more (`[model] allow_large
+/// = true`, or `exdem check/run --allow-large`): about 5 GiB (see `BYTES_PER_ELEMENT`), a set-up
+/// of minutes and some 0.4 s a step on a 2-core, 24 GiB machine.
+pub const MAX_ELEMENTS: f64 = 2e6;
+/// Peak memory of a run per element, rounded up from 2.2 kB measured (`exdem.run` of 2e5
+/// elements with the elastic-wave law and its links).
+const BYTES_PER_ELEMENT: f64 = 2560.0;
+/// The most cells of the contact grid (side 2 r_max, over the bounding box at set-up) without
+/// `allow_large`: each cell costs 16 bytes at every rebuild of the contact list, so a few
+/// elements far apart would otherwise ask for terabytes.
+pub const MAX_GRID_CELLS: f64 = 1e8;
+const BYTES_PER_CELL: f64 = 16.0;
+/// Documented ranges: every coordinate and length (m), velocity (m/s) and acceleration (m/s²)
+/// of a case lies within ± these.
+pub const MAX_COORDINATE: f64 = 1e7;
+pub const MAX_SPEED: f64 = 1e5;
+pub const MAX_ACCELERATION: f64 = 1e6;
+
+/// What one table of the case adds to the model, estimated from its geometry alone.
+struct Part {
+    /// The key that sets its element count, and that key's value.
+    field: String,
+    value: String,
+    /// The key that places it (for a contact grid too large).
+    place: String,
+    elements: f64,
+    /// [x0, z0, x1, z1]
+    bbox: Option<[f64; 4]>,
+    rmax: f64,
+}
+
+fn bbox_of(points: impl IntoIterator<Item = [f64; 2]>, grow: f64) -> Option<[f64; 4]> {
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for p in points.into_iter().filter(|p| p[0].is_finite() && p[1].is_finite()) {
+        b = [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])];
+    }
+    let grow = if grow.is_finite() { grow.max(0.0) } else { 0.0 };
+    (b[0] <= b[2]).then(|| [b[0] - grow, b[1] - grow, b[2] + grow, b[3] + grow])
+}
+
+fn union(a: Option<[f64; 4]>, b: Option<[f64; 4]>) -> Option<[f64; 4]> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some([a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]),
+        (a, b) => a.or(b),
+    }
+}
+
+/// Cells of a contact grid of side `cell` over `bbox`.
+fn grid_cells(bbox: Option<[f64; 4]>, cell: f64) -> f64 {
+    bbox.map_or(0.0, |b| ((b[2] - b[0]) / cell + 1.0).floor() * ((b[3] - b[1]) / cell + 1.0).floor())
+}
+
+/// A count that is not a finite number ≥ 0 (a parameter the build refuses anyway) counts nothing.
+fn count(x: f64) -> f64 {
+    if x.is_finite() && x > 0.0 { x } else { 0.0 }
+}
+
+fn region_part(r: &RegionSpec) -> Part {
+    let at = format!("region[{}]", r.name);
+    let (outline, place) = match (&r.rectangle, &r.polygon) {
+        (Some([x0, z0, x1, z1]), _) => (vec![[*x0, *z0], [*x1, *z0], [*x1, *z1], [*x0, *z1]], "rectangle"),
+        (None, Some(v)) => (v.clone(), "polygon"),
+        _ => (Vec::new(), "x"),
+    };
+    let area = packing::shoelace(&outline).abs();
+    let (field, value, elements, rmax) = match r.packing {
+        PackingKind::Hexagonal | PackingKind::Square => {
+            let radius = r.radius.unwrap_or(f64::NAN);
+            let cell = if r.packing == PackingKind::Hexagonal { 2.0 * 3f64.sqrt() } else { 4.0 } * radius * radius;
+            ("radius", radius.to_string(), area / cell, radius)
+        }
+        PackingKind::Random => {
+            let (a, b, porosity) = (r.rmin.unwrap_or(f64::NAN), r.rmax.unwrap_or(f64::NAN), r.porosity.unwrap_or(f64::NAN));
+            // The mean of r² over the radius distribution.
+            let r2 = match r.distribution {
+                Some(DistributionSpec::UniformArea) => 0.5 * (a * a + b * b),
+                _ => (a * a + a * b + b * b) / 3.0,
+            };
+            let fill = if porosity > 0.0 && porosity < 1.0 { 1.0 - porosity } else { f64::NAN };
+            ("rmin", a.to_string(), fill * area / (std::f64::consts::PI * r2), b)
+        }
+        PackingKind::Explicit => {
+            let n = [&r.x, &r.z, &r.r].iter().map(|v| v.as_ref().map_or(0, Vec::len)).max().unwrap_or(0);
+            let rmax = r.r.iter().flatten().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
+            let centres = r.x.iter().flatten().zip(r.z.iter().flatten()).map(|(&x, &z)| [x, z]);
+            let bbox = bbox_of(centres, rmax);
+            return Part { field: format!("{at}.x"), value: format!("{n} elements"), place: format!("{at}.x"), elements: n as f64, bbox, rmax };
+        }
+    };
+    let rmax = count(rmax);
+    Part { field: format!("{at}.{field}"), value, place: format!("{at}.{place}"), elements: count(elements), bbox: bbox_of(outline, 0.0), rmax }
+}
+
+fn member_part(m: &MemberSpec) -> Part {
+    let at = format!("member[{}]", m.name);
+    let rows = m.rows as f64;
+    let r = m.depth / (rows * 3f64.sqrt());
+    // As Member::validate counts: (L / 2r + 1) elements in each row of each piece.
+    let elements: f64 = m.points.windows(2).map(|w| (norm(sub(w[1], w[0])) / (2.0 * r) + 1.0) * rows).sum();
+    // Rows set the count (it grows with rows²) unless there are the fewest: then the length.
+    let (field, value) = if m.rows > 2 { ("rows", m.rows.to_string()) } else { ("points", format!("{} points", m.points.len())) };
+    let bbox = bbox_of(m.points.iter().copied(), 0.5 * m.depth);
+    Part { field: format!("{at}.{field}"), value, place: format!("{at}.points"), elements: count(elements), bbox, rmax: count(r) }
+}
+
+fn bars_part(b: &BarsSpec, host_rmax: f64) -> Part {
+    let at = format!("bars[{}]", b.name);
+    let length: f64 = b.axis.windows(2).map(|w| norm(sub(w[1], w[0]))).sum();
+    let spacing = b.node_spacing.unwrap_or(2.0 * host_rmax);
+    let along = if b.longitudinal.is_some() { 2.0 * (length / spacing + 1.0) } else { 0.0 };
+    let across = b.transverse.map_or(0.0, |t| count(length / t.spacing + 1.0) * count(b.depth / spacing + 1.0));
+    let (field, value) = match b.transverse {
+        Some(t) if across > along => ("transverse.spacing", t.spacing.to_string()),
+        _ => ("node_spacing", spacing.to_string()),
+    };
+    Part { field: format!("{at}.{field}"), value, place: format!("{at}.axis"), elements: count(along) + count(across), bbox: bbox_of(b.axis.iter().copied(), 0.5 * b.depth), rmax: 0.0 }
+}
+
+/// The first value of `values` whose size is above `limit` (non-finite ones are left to the
+/// checks that say "must be finite").
+fn within(field: &str, values: &[f64], limit: f64, unit: &str) -> Result<()> {
+    match values.iter().position(|v| v.is_finite() && v.abs() > limit) {
+        Some(k) => Err(Error::input(format!("{field}[{k}]"), values[k], format!("outside the documented range ±{limit:e} {unit}"))),
+        None => Ok(()),
+    }
+}
+
+/// As [`within`], for a single value (its field without an index).
+fn within_one(field: String, value: Option<f64>, limit: f64, unit: &str) -> Result<()> {
+    match value {
+        Some(v) if v.is_finite() && v.abs() > limit => Err(Error::input(field, v, format!("outside the documented range ±{limit:e} {unit}"))),
+        _ => Ok(()),
+    }
+}
+
+impl CaseFile {
+    /// Every coordinate and length of the geometry, velocity and acceleration of the case inside
+    /// its documented range, before anything is built (sensor points and group boxes select
+    /// among the elements and have their own rules): beyond it a model overflows (a contact grid of 10^300
+    /// cells, positions that lose every digit of a displacement).
+    fn check_ranges(&self) -> Result<()> {
+        let (m, speed, accel) = ("m", "m/s", "m/s²");
+        within("model.gravity", &self.model.gravity, MAX_ACCELERATION, accel)?;
+        for r in &self.region {
+            let at = format!("region[{}]", r.name);
+            within(&format!("{at}.rectangle"), r.rectangle.as_ref().map_or(&[][..], |v| &v[..]), MAX_COORDINATE, m)?;
+            within(&format!("{at}.polygon"), &r.polygon.iter().flatten().flatten().copied().collect::<Vec<_>>(), MAX_COORDINATE, m)?;
+            for (k, h) in r.holes.iter().enumerate() {
+                within(&format!("{at}.holes[{k}]"), &h.concat(), MAX_COORDINATE, m)?;
+            }
+            for (key, v) in [("x", &r.x), ("z", &r.z), ("r", &r.r)] {
+                within(&format!("{at}.{key}"), v.as_deref().unwrap_or(&[]), MAX_COORDINATE, m)?;
+            }
+            for (key, v) in [("radius", r.radius), ("rmin", r.rmin), ("rmax", r.rmax)] {
+                within_one(format!("{at}.{key}"), v, MAX_COORDINATE, m)?;
+            }
+        }
+        for p in &self.member {
+            within(&format!("member[{}].points", p.name), &p.points.concat(), MAX_COORDINATE, m)?;
+            within_one(format!("member[{}].depth", p.name), Some(p.depth), MAX_COORDINATE, m)?;
+        }
+        for b in &self.bars {
+            within(&format!("bars[{}].axis", b.name), &b.axis.concat(), MAX_COORDINATE, m)?;
+            within_one(format!("bars[{}].depth", b.name), Some(b.depth), MAX_COORDINATE, m)?;
+        }
+        for w in &self.wall {
+            let at = format!("wall[{}]", w.name);
+            within(&format!("{at}.from"), &w.from, MAX_COORDINATE, m)?;
+            within(&format!("{at}.to"), &w.to, MAX_COORDINATE, m)?;
+            within(&format!("{at}.velocity"), &w.velocity, MAX_SPEED, speed)?;
+        }
+        for (k, b) in self.bc.iter().enumerate() {
+            let (limit, unit) = match b.kind {
+                BcKind::Fixed => continue,
+                BcKind::Velocity => (MAX_SPEED, speed),
+                BcKind::Acceleration => (MAX_ACCELERATION, accel),
+            };
+            within_one(format!("bc[{k}].value"), b.value, limit, unit)?;
+            within_one(format!("bc[{k}].sine.amplitude"), b.sine.as_ref().map(|s| s.amplitude), limit, unit)?;
+            within(&format!("bc[{k}].table.value"), b.table.as_ref().map_or(&[][..], |t| &t.value), limit, unit)?;
+        }
+        for (k, a) in self.absorbing.iter().enumerate() {
+            for (key, t) in [("input_x", &a.input_x), ("input_z", &a.input_z)] {
+                within(&format!("absorbing[{k}].{key}.value"), t.as_ref().map_or(&[][..], |t| &t.value), MAX_SPEED, speed)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Elements, memory and contact grid estimated from the geometry before anything is built;
+    /// above `MAX_ELEMENTS` or `MAX_GRID_CELLS` an error naming the key that sets the size,
+    /// unless the case sets `model.allow_large` (or the environment `EXDEM_ALLOW_LARGE=1`,
+    /// which `exdem check/run --allow-large` set).
+    fn check_size(&self) -> Result<()> {
+        if self.model.allow_large || std::env::var("EXDEM_ALLOW_LARGE").is_ok_and(|v| v == "1") {
+            return Ok(());
+        }
+        let mut parts: Vec<Part> = self.region.iter().map(region_part).collect();
+        parts.extend(self.member.iter().map(member_part));
+        for b in &self.bars {
+            let host = self.region.iter().position(|r| r.name == b.region).map_or(0.0, |k| parts[k].rmax);
+            parts.push(bars_part(b, host));
+        }
+        let elements: f64 = parts.iter().map(|p| p.elements).sum();
+        let cell = 2.0 * parts.iter().filter(|p| p.elements > 0.0).map(|p| p.rmax).fold(0.0, f64::max);
+        // The contact grid spans the elements' bounding box (walls are not in it).
+        let bbox = parts.iter().filter(|p| p.elements > 0.0).fold(None, |b, p| union(b, p.bbox));
+        let cells = if cell > 0.0 { grid_cells(bbox, cell) } else { 0.0 };
+        let gib = (elements * BYTES_PER_ELEMENT + cells * BYTES_PER_CELL) / 2f64.powi(30);
+        let gib = if gib < 1e4 { format!("{gib:.1}") } else { format!("{gib:.3e}") };
+        let ask = "set [model] allow_large = true (or exdem check/run --allow-large) to build it";
+        if elements > MAX_ELEMENTS {
+            let big = parts.iter().max_by(|a, b| a.elements.total_cmp(&b.elements)).expect("elements come from parts");
+            let rule = format!(
+                "the model would have about {elements:.3e} elements ({:.3e} of them here), about {gib} GiB; more than the {MAX_ELEMENTS:e} elements exdem builds unless asked: {ask}",
+                big.elements
+            );
+            return Err(Error::input(big.field.clone(), &big.value, rule));
+        }
+        if cells > MAX_GRID_CELLS {
+            // The part far from the rest: the one whose centre lies farthest from the elements' mean.
+            let centre = |b: [f64; 4]| [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])];
+            let placed: Vec<(&Part, [f64; 2])> = parts.iter().filter_map(|p| p.bbox.filter(|_| p.elements > 0.0).map(|b| (p, centre(b)))).collect();
+            let mean = [0, 1].map(|d| placed.iter().map(|(p, c)| p.elements * c[d]).sum::<f64>() / elements);
+            let distance = |c: &[f64; 2]| (c[0] - mean[0]).hypot(c[1] - mean[1]);
+            let (p, _) = placed.iter().max_by(|a, b| distance(&a.1).total_cmp(&distance(&b.1))).expect("a grid has placed parts");
+            let [x0, z0, x1, z1] = p.bbox.unwrap_or_default();
+            let b = bbox.unwrap_or_default();
+            let rule = format!(
+                "with the rest of the model the bounding box is {:.4e} x {:.4e} m, a contact grid of about {cells:.3e} cells of 2 r_max = {cell:.3e} m ({gib} GiB); more than the {MAX_GRID_CELLS:e} cells exdem builds unless asked: bring the parts together, or {ask}",
+                b[2] - b[0],
+                b[3] - b[1]
+            );
+            return Err(Error::input(p.place.clone(), format!("[{x0:.4e}, {z0:.4e}] to [{x1:.4e}, {z1:.4e}] m"), rule));
+        }
+        Ok(())
+    }
+}
+
 fn unique<'a>(what: &str, names: impl Iterator<Item = &'a str>) -> Result<()> {
     let mut seen = std::collections::HashSet::new();
     for n in names {
@@ -1507,6 +1749,8 @@ impl CaseFile {
     /// Build the model, laws, conditions, time step and stages; every rule checked here.
     pub fn prepare(&self) -> Result<Prepared> {
         self.check_names()?;
+        self.check_ranges()?;
+        self.check_size()?;
         let spec = &self.model;
         positive("model.depth".into(), spec.depth)?;
         finite_all("model.gravity", &spec.gravity)?;
@@ -2045,7 +2289,7 @@ impl CaseFile {
 mod tests {
     use super::*;
 
-    const GOOD: &str = r#"
+    pub(super) const GOOD: &str = r#"
 title = "two layers"
 [[material]]
 name = "sand"
@@ -2085,7 +2329,7 @@ duration = 0.01
         assert!((total - 0.5).abs() < 1e-9, "cell areas sum to the region area, got {total}");
     }
 
-    fn error_of(text: &str) -> String {
+    pub(super) fn error_of(text: &str) -> String {
         match CaseFile::from_toml(text).and_then(|c| c.prepare().map(|_| ())) {
             Err(e) => e.to_string(),
             Ok(()) => panic!("expected an error for\n{text}"),
@@ -2214,7 +2458,7 @@ mod member_tests {
     use super::*;
     use crate::geom::{norm, sub};
 
-    const FRAME: &str = r#"
+    pub(super) const FRAME: &str = r#"
 [model]
 plane = "stress"
 [[material]]
@@ -2408,5 +2652,65 @@ steps = 1
         assert!(msg.starts_with("laws.reinforcement.rupture_strain"), "{msg}");
         let msg = CaseFile::from_toml(&FRAME.replace("[laws.reinforcement]\nyield_stress = 4e8\nrupture_strain = 0.05\n", "")).unwrap().prepare().err().unwrap().to_string();
         assert!(msg.starts_with("laws.reinforcement"), "{msg}");
+    }
+}
+
+#[cfg(test)]
+mod size_tests {
+    use super::member_tests::FRAME;
+    use super::tests::{error_of, GOOD};
+    use super::*;
+
+    #[test]
+    fn models_above_the_size_limit_are_refused_before_building_unless_allowed() {
+        // 3.6e6 discs of a lattice: refused by the estimate, naming the radius.
+        let msg = error_of(&GOOD.replace("radius = 0.05", "radius = 0.0002"));
+        assert!(msg.starts_with("region[block].radius = 0.0002: the model would have about 3.608e6 elements"), "{msg}");
+        assert!(msg.contains("more than the 2e6 elements") && msg.contains("allow_large = true") && msg.contains("GiB"), "{msg}");
+        // Asked for, the size check lets it through: here to the lattice's own bound of 1e7 discs.
+        let big = GOOD.replace("radius = 0.05", "radius = 0.0001");
+        assert!(error_of(&big).starts_with("region[block].radius = 0.0001: the model would have about 1.443e7"));
+        let msg = error_of(&big.replace("title = \"two layers\"", "title = \"two layers\"\n[model]\nallow_large = true"));
+        assert!(msg.contains("more than the 10000000 this generator handles"), "{msg}");
+        // A random packing by its mean disc area.
+        let random = GOOD.replace("packing = \"hexagonal\"", "packing = \"random\"\nrmin = 0.0001\nrmax = 0.0002\nporosity = 0.2").replace("radius = 0.05\n", "");
+        assert!(error_of(&random).starts_with("region[block].rmin = 0.0001: the model would have about 5.457e6"));
+        // Members had no bound but their own 1e7 (rows = 1e9 aborted on memory before that one).
+        let msg = error_of(&FRAME.replacen("rows = 4", "rows = 1000000000", 1));
+        assert!(msg.starts_with("member[left].rows = 1000000000: the model would have about"), "{msg}");
+        let msg = error_of(&FRAME.replacen("points = [[0, 0], [0, 4.25]]", "points = [[0, 0], [0, 1e6]]", 1).replacen("rows = 4", "rows = 2", 1));
+        assert!(msg.starts_with("member[left].points = 2 points: the model would have about"), "{msg}");
+    }
+
+    #[test]
+    fn elements_far_apart_are_refused_for_their_contact_grid() {
+        // One disc 5,000 km from the block: a grid of 3e8 cells of 0.1 m over the box between them.
+        let far = "[[region]]\nname = \"far\"\nmaterial = \"sand\"\npacking = \"explicit\"\nx = [5e6]\nz = [0.25]\nr = [0.05]\n[[wall]]";
+        let msg = error_of(&GOOD.replacen("[[wall]]", far, 1));
+        assert!(msg.starts_with("region[far].x = [5.0000e6, 2.0000e-1] to [5.0000e6, 3.0000e-1] m: with the rest of the model the bounding box is 5.0000e6 x"), "{msg}");
+        assert!(msg.contains("more than the 1e8 cells"), "{msg}");
+    }
+
+    #[test]
+    fn coordinates_velocities_and_accelerations_outside_their_ranges_are_refused_with_their_field() {
+        let velocity = |v: &str| GOOD.replace("kind = \"fixed\"", &format!("kind = \"velocity\"\n{v}"));
+        let acceleration = |v: &str| GOOD.replace("kind = \"fixed\"", &format!("kind = \"acceleration\"\n{v}"));
+        for (text, expected) in [
+            (GOOD.replace("title = \"two layers\"", "[model]\ngravity = [0, 1e30]"), "model.gravity[1] = 1e30: outside the documented range ±1e6 m/s²"),
+            (GOOD.replace("rectangle = [0, 0, 1, 0.5]", "rectangle = [0, 0, 1e8, 0.5]"), "region[block].rectangle[2] = 100000000: outside the documented range ±1e7 m"),
+            (GOOD.replace("from = [-1, 0]", "from = [-1, 1.8446744073709552e19]"), "wall[floor].from[1] = 18446744073709552000: outside"),
+            (GOOD.replace("material = \"sand\"\n[[group]]", "material = \"sand\"\nvelocity = [1e9, 0]\n[[group]]"), "wall[floor].velocity[0] = 1000000000: outside the documented range ±1e5 m/s"),
+            (velocity("value = 1e9"), "bc[0].value = 1000000000: outside the documented range ±1e5 m/s"),
+            (velocity("table = { time = [0, 1], value = [0, -2e5] }"), "bc[0].table.value[1] = -200000: outside"),
+            (acceleration("sine = { amplitude = 1e308, frequency = 1 }"), "bc[0].sine.amplitude = 1e308: outside the documented range ±1e6 m/s²"),
+            (GOOD.replace("radius = 0.05", "radius = 1e9"), "region[block].radius = 1000000000: outside the documented range ±1e7 m"),
+        ] {
+            let msg = error_of(&text);
+            assert!(msg.starts_with(expected), "{msg}\nwanted {expected}");
+        }
+        // At the limits they are accepted.
+        for text in [GOOD.replace("title = \"two layers\"", "[model]\ngravity = [0, -1e6]"), velocity("value = 1e5"), acceleration("value = -1e6")] {
+            CaseFile::from_toml(&text).unwrap().prepare().unwrap();
+        }
     }
 }

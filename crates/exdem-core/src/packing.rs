@@ -247,7 +247,7 @@ impl Polygon {
 
 /// Twice the signed area divided by two, with coordinates taken relative to the first
 /// vertex so that far-from-origin polygons keep their precision.
-fn shoelace(v: &[[f64; 2]]) -> f64 {
+pub(crate) fn shoelace(v: &[[f64; 2]]) -> f64 {
     let Some(&o) = v.first() else { return 0.0 };
     let mut sum = 0.0;
     for k in 1..v.len().saturating_sub(1) {
