@@ -58,6 +58,11 @@ pub struct BuiltMember {
 pub struct Layout {
     footprints: Vec<Footprint>,
     discs: Vec<Disc>,
+    /// `discs` by cell of side `cell` (the largest radius so far), so that `taken` looks at the
+    /// discs near a point only: a scan of every earlier disc made joined members O(N²) to build
+    /// (80,000 elements in 12 s).
+    cell: f64,
+    grid: std::collections::HashMap<(i64, i64), Vec<u32>>,
 }
 
 impl Layout {
@@ -79,8 +84,46 @@ impl Layout {
     }
 
     fn taken(&self, upto: usize, p: Vec2, r: f64) -> bool {
-        self.footprints[..upto].iter().any(|f| f.holds(p))
-            || self.discs.iter().any(|d| (d.x - p[0]).hypot(d.z - p[1]) < d.r + r - 1e-9 * r)
+        if self.footprints[..upto].iter().any(|f| f.holds(p)) {
+            return true;
+        }
+        if self.discs.is_empty() {
+            return false;
+        }
+        // Every disc that may overlap lies within cell + r of p: that many cells either side.
+        let reach = ((self.cell + r) / self.cell).ceil() as i64;
+        let (cx, cz) = self.cell_of(p);
+        (cx - reach..=cx + reach).any(|i| {
+            (cz - reach..=cz + reach).any(|j| {
+                self.grid.get(&(i, j)).is_some_and(|ks| {
+                    ks.iter().any(|&k| {
+                        let d = &self.discs[k as usize];
+                        (d.x - p[0]).hypot(d.z - p[1]) < d.r + r - 1e-9 * r
+                    })
+                })
+            })
+        })
+    }
+
+    fn cell_of(&self, p: Vec2) -> (i64, i64) {
+        ((p[0] / self.cell).floor() as i64, (p[1] / self.cell).floor() as i64)
+    }
+
+    /// Add discs of a finished piece; the grid is rebuilt when a larger radius comes.
+    fn extend(&mut self, discs: &[Disc]) {
+        let largest = discs.iter().map(|d| d.r).fold(self.cell, f64::max);
+        let from = if largest > self.cell {
+            self.cell = largest;
+            self.grid.clear();
+            0
+        } else {
+            self.discs.len()
+        };
+        self.discs.extend_from_slice(discs);
+        for k in from..self.discs.len() {
+            let key = self.cell_of([self.discs[k].x, self.discs[k].z]);
+            self.grid.entry(key).or_default().push(k as u32);
+        }
     }
 }
 
@@ -206,7 +249,7 @@ impl Member {
                 }
             }
             layout.footprints.push(Footprint { a, axis, length, half_depth: 0.5 * self.depth, reach: 0.5 * step });
-            layout.discs.extend_from_slice(&out.discs[placed..]);
+            layout.extend(&out.discs[placed..]);
         }
         out.start_centre = nearest_in(&out.discs, &out.start_face, self.points[0]).unwrap_or(usize::MAX);
         out.end_centre = nearest_in(&out.discs, &out.end_face, *self.points.last().unwrap()).unwrap_or(usize::MAX);
@@ -258,5 +301,26 @@ mod tests {
         // The beam's two outer bars are anchored into the column (indices below the column's count).
         let anchors = b.bars.iter().filter(|p| p[0] < c.discs.len()).count();
         assert_eq!(anchors, 2, "{:?}", b.bars.iter().filter(|p| p[0] < c.discs.len()).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn the_layout_grid_finds_the_same_overlaps_as_a_scan_of_every_disc() {
+        // Two members of different radii (the grid is rebuilt for the larger), then probes of
+        // several radii on a fine raster around them: `taken` by cells against the plain scan.
+        let mut layout = Layout::default();
+        Member { name: "thin".into(), points: vec![[0.0, 0.0], [3.0, 0.0]], depth: 0.2, rows: 3 }.build(&mut layout);
+        Member { name: "thick".into(), points: vec![[1.0, -2.0], [1.0, 2.0]], depth: 0.9, rows: 2 }.build(&mut layout);
+        let scan = |p: Vec2, r: f64| layout.discs.iter().any(|d| (d.x - p[0]).hypot(d.z - p[1]) < d.r + r - 1e-9 * r);
+        let mut hits = 0;
+        for r in [0.01, 0.1, 0.7] {
+            for i in 0..120 {
+                for j in 0..120 {
+                    let p = [-1.0 + 5.0 * i as f64 / 119.0, -3.0 + 6.0 * j as f64 / 119.0];
+                    assert_eq!(layout.taken(0, p, r), scan(p, r), "p = {p:?}, r = {r}");
+                    hits += usize::from(scan(p, r));
+                }
+            }
+        }
+        assert!(hits > 1000 && hits < 3 * 120 * 120, "{hits}");
     }
 }
