@@ -210,6 +210,30 @@ def _(r, ax):
     w = s["worst"]
     ax.set_title(f"Gravity stage: σ_zz within {w[0] * 100:.2f} %, K0 within {w[1] * 100:.2f} %")
 
+@plot("seismic.hysteretic_damping")
+def _(r, ax):
+    s = r["series"]
+    f, zeta = s["frequency"], s["damping_ratio"]
+    for k, fk in enumerate(f):
+        t, u = s[f"time_{fk:.1f}Hz"], s[f"surface_{fk:.1f}Hz"]
+        if k in (0, 2, 4):
+            inset = ax.inset_axes([0.06 + 0.31 * (k // 2), 0.62, 0.27, 0.32])
+            inset.plot(t * fk, u / np.abs(u).max(), lw=0.7)
+            inset.set_title(f"{fk:.1f} Hz", fontsize=6)
+            inset.tick_params(labelsize=5)
+    fr = np.geomspace(0.4, 25, 200)
+    w1, w2 = 2 * np.pi * 0.5, 2 * np.pi * 20
+    alpha, beta = 2 * 0.05 * w1 * w2 / (w1 + w2), 2 * 0.05 / (w1 + w2)
+    ax.semilogx(fr, alpha / (2 * 2 * np.pi * fr) + beta * 2 * np.pi * fr / 2, "--", color="0.5", label="Rayleigh 5 % at 0.5 and 20 Hz")
+    ax.semilogx(f, zeta, "o", label="local damping κ = 0.05π, measured")
+    ax.axhline(0.05, color="k", lw=0.8, label="target 5 %")
+    ax.set_ylim(0, 0.15)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("damping ratio")
+    ax.legend(fontsize=6, loc="lower center")
+    ax.set_title(f"Local damping: ζ within {r['error'] * 100:.1f} % of 5 % over 0.5–20 Hz (insets: u/u₀ over 4 periods)", fontsize=8)
+
+
 WAVE_VARIANTS = ["small strain", "corotational"]
 GRADIENTS = ["corrected", "cell", "paper"]
 

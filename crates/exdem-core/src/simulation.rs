@@ -266,8 +266,12 @@ impl Simulation {
         self.apply_conditions()
     }
 
-    /// Install absorbing boundaries (replacing any before).
+    /// Install applied loads (replacing any before).
     pub fn set_loads(&mut self, loads: Vec<Load>) {
+        // The drive of an element no longer loaded is reset by nothing else.
+        for &i in self.loads.iter().flat_map(|l| &l.elements) {
+            self.absorb_drive[i as usize] = [0.0; 2];
+        }
         self.loads = loads;
     }
 
@@ -1053,6 +1057,11 @@ mod tests {
         assert!((en.boundary_work - en.kinetic).abs() < 1e-6 * en.kinetic, "{en:?}");
         let bad = Load::new(&sim.model, "load[1]", "none", vec![], [1.0, 0.0], TimeFunction::Constant(1.0)).unwrap_err().to_string();
         assert!(bad.starts_with("load[1].group"), "{bad}");
+        // Loads taken away push no more.
+        sim.set_loads(Vec::new());
+        let before = sim.model.elements.velocity[0];
+        sim.run(100).unwrap();
+        assert_eq!(sim.model.elements.velocity[0], before);
     }
 
     #[test]

@@ -16,6 +16,7 @@ pub fn cases() -> Vec<Case> {
         Case { id: "seismic.column_transfer", run: column_transfer },
         Case { id: "seismic.absorbing_base", run: absorbing_base },
         Case { id: "seismic.gravity", run: gravity },
+        Case { id: "seismic.hysteretic_damping", run: hysteretic_damping },
     ]
 }
 
@@ -325,6 +326,108 @@ fn gravity() -> Result<CaseResult> {
     ))
 }
 
+/// The target of `seismic.hysteretic_damping`: local damping κ = πζ.
+const HYSTERETIC_ZETA: f64 = 0.05;
+
+/// The damping ratio of the column's free vibration in mode `mode` with V_s = `vs` under local
+/// damping κ = π ζ, from the decay of the surface displacement's half-cycle peaks over four
+/// periods. The vibration starts at rest from the static deflection under the mode's inertia
+/// load m ω² sin(kz) (relaxed with heavy local damping): a displacement imposed as sin(kz) is not
+/// the lattice's own mode shape, and the element-scale forces it leaves add to |F| and to the
+/// damping (ζ 0.066 instead of 0.05 in mode 1). Returns (frequency of the mode's closed form,
+/// ζ measured, time, surface displacement).
+fn local_damping_ratio(vs: f64, mode: usize) -> Result<(f64, f64, Vec<f64>, Vec<f64>)> {
+    let g = vs * vs * RHO;
+    let case = column(json!({
+        "material": [{"name": "soil", "E": 2.0 * g * (1.0 + NU), "nu": NU, "rho": RHO}],
+        "bc": [{"group": "base", "kind": "fixed"}],
+    }));
+    let mut p = prepare(&case)?;
+    let k = (2 * mode - 1) as f64 * PI / (2.0 * H);
+    let f = (2 * mode - 1) as f64 * vs / (4.0 * H);
+    let omega = 2.0 * PI * f;
+    let all: Vec<u32> = (0..p.sim.model.elements.len() as u32).collect();
+    let e = &p.sim.model.elements;
+    let share = all.iter().map(|&i| e.mass[i as usize] * omega * omega * 1e-3 * (k * e.reference[i as usize][1]).sin()).collect();
+    p.sim.set_loads(vec![crate::boundary::Load { group: "mode".into(), elements: all, share, force: [1.0, 0.0], function: crate::boundary::TimeFunction::Constant(1.0) }]);
+    p.sim.damping = crate::simulation::Damping { mass_proportional: 0.0, local: 0.8, stiffness_proportional: 0.0 };
+    let mut relaxed = 0;
+    loop {
+        p.sim.step()?;
+        relaxed += 1;
+        if p.sim.unbalanced_ratio() < 1e-6 {
+            break;
+        }
+        if relaxed > 100_000 {
+            return Err(crate::error::Error::input("seismic.hysteretic_damping", relaxed, "the modal pluck did not reach equilibrium in this many steps"));
+        }
+    }
+    p.sim.set_loads(Vec::new());
+    p.sim.model.elements.velocity.iter_mut().for_each(|v| *v = [0.0; 2]);
+    p.sim.model.elements.angular_velocity.iter_mut().for_each(|w| *w = 0.0);
+    p.sim.damping.local = PI * HYSTERETIC_ZETA;
+    let (t0, top) = (p.sim.time, p.sim.model.groups.get("top").unwrap().iter().map(|&i| i as usize).collect::<Vec<_>>());
+    let surface = |p: &Prepared| top.iter().map(|&i| p.sim.model.elements.displacement(i)[0]).sum::<f64>() / top.len() as f64;
+    let (mut time, mut u) = (vec![0.0], vec![surface(&p)]);
+    // The largest |u| of each half cycle (between sign changes), the first one the initial.
+    let mut peaks = vec![u[0].abs()];
+    let mut peak = 0.0f64;
+    while p.sim.time - t0 < 4.0 / f {
+        p.sim.step()?;
+        let now = surface(&p);
+        if now.signum() != u[u.len() - 1].signum() && peak > 0.0 {
+            peaks.push(peak);
+            peak = 0.0;
+        }
+        peak = peak.max(now.abs());
+        time.push(p.sim.time - t0);
+        u.push(now);
+    }
+    // ln A against the half-cycle count: slope −π ζ/√(1 − ζ²) for a viscous ratio ζ.
+    let n = peaks.len() as f64;
+    let (sx, sy) = (0..peaks.len()).fold((0.0, 0.0), |(sx, sy), j| (sx + j as f64, sy + peaks[j].ln()));
+    let (mx, my) = (sx / n, sy / n);
+    let (num, den) = (0..peaks.len()).fold((0.0, 0.0), |(a, b), j| (a + (j as f64 - mx) * (peaks[j].ln() - my), b + (j as f64 - mx).powi(2)));
+    let slope = num / den;
+    Ok((f, -slope / (PI * PI + slope * slope).sqrt(), time, u))
+}
+
+fn hysteretic_damping() -> Result<CaseResult> {
+    // Modes 1–4 of the 20 m column and V_s scaled to place them from 0.5 to 20 Hz.
+    let configs = [(40.0, 1), (200.0, 1), (200.0, 2), (200.0, 3), (VS * 20.0 / 17.5, 4)];
+    // (frequency, ζ, relative error) of the worst mode; a ζ that is not a number is the worst.
+    let mut worst = (0.0, f64::NAN, f64::NEG_INFINITY);
+    let (mut freqs, mut ratios, mut series) = (vec![], vec![], vec![]);
+    for (vs, mode) in configs {
+        let (f, zeta, time, u) = local_damping_ratio(vs, mode)?;
+        let error = if zeta.is_finite() { relative(zeta, HYSTERETIC_ZETA) } else { f64::INFINITY };
+        if error >= worst.2 {
+            worst = (f, zeta, error);
+        }
+        freqs.push(f);
+        ratios.push(zeta);
+        series.push((format!("time_{f:.1}Hz"), time));
+        series.push((format!("surface_{f:.1}Hz"), u));
+    }
+    series.push(("frequency".into(), freqs.clone()));
+    series.push(("damping_ratio".into(), ratios.clone()));
+    let listed: Vec<String> = freqs.iter().zip(&ratios).map(|(f, z)| format!("{f:.1} Hz: {z:.4}")).collect();
+    Ok(result(
+        "seismic.hysteretic_damping",
+        &format!(
+            "damping ratio of free vibration under local damping κ = πζ (ζ = 0.05) of the 20 m column (elastic-wave law, 47 rows × 32, tied sides, rigid base) in modes 1–4 with V_s from 40 to 229 m/s, 0.5–20 Hz: the worst ζ measured from the decay over four periods ({}; worst at {:.1} Hz)",
+            listed.join(", "),
+            worst.0
+        ),
+        "ζ = κ/π for any frequency: the work −κ|F| sign(v) does over a cycle is 4κ of the elastic energy",
+        HYSTERETIC_ZETA,
+        worst.1,
+        worst.2,
+        0.1,
+        series,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -360,5 +463,9 @@ mod tests {
     #[test]
     fn seismic_gravity() {
         check("seismic.gravity");
+    }
+    #[test]
+    fn seismic_hysteretic_damping() {
+        check("seismic.hysteretic_damping");
     }
 }
