@@ -2714,3 +2714,155 @@ mod size_tests {
         }
     }
 }
+
+/// Property tests of the parser (issue 13, item 6): whatever the text, `from_toml` and `prepare`
+/// end in `Ok` or an `Error`, never a panic. A fixed seed and case count keep the verdict and the
+/// time (a few seconds in `cargo test --release`) the same on every run; a failure found is kept
+/// below as an ordinary test (`regressions`), not in a proptest-regressions file.
+#[cfg(test)]
+mod fuzz_tests {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+    const EXAMPLES: [&str; 4] = [
+        include_str!("../../../tests/data/good.toml"),
+        include_str!("../../../examples/sweep_small/case.toml"),
+        include_str!("../../../examples/notched_beam/case.toml"),
+        include_str!("../../../examples/granular_column/case.toml"),
+    ];
+
+    /// Values a mutation puts in place of a number: the edges of every range and of f64, and
+    /// values of the wrong type or shape.
+    const VALUES: [&str; 24] = [
+        "1e308", "-1e308", "5e-324", "1e-300", "0", "-0.0", "-1", "nan", "inf", "-inf", "1e30", "18446744073709551616", "9223372036854775807",
+        "-9223372036854775808", "\"x\"", "[]", "[1, 2, 3]", "{}", "{ a = 1 }", "true", "[[1e308]]", "1979-05-27", "0.5", "1e7",
+    ];
+
+    fn runner(cases: u32) -> TestRunner {
+        let config = Config { cases, failure_persistence: None, max_shrink_iters: 256, ..Config::default() };
+        TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[13; 32]))
+    }
+
+    /// Parse and build; a panic is the only failure (caught by proptest, shrunk and reported).
+    fn outcome(text: &str) -> &'static str {
+        match CaseFile::from_toml(text).and_then(|c| c.prepare()) {
+            Ok(_) => "ok",
+            Err(Error::Input { .. }) => "input error",
+            Err(_) => "other error",
+        }
+    }
+
+    /// One edit of `text`: a number replaced by one of `VALUES`, a line dropped or doubled, a
+    /// few characters replaced by arbitrary ones.
+    fn edit(text: &str, (kind, at, v, noise): &(u8, prop::sample::Index, usize, String)) -> String {
+        let bytes = text.as_bytes();
+        let starts: Vec<usize> = (0..bytes.len()).filter(|&i| bytes[i].is_ascii_digit() && (i == 0 || !bytes[i - 1].is_ascii_alphanumeric() && bytes[i - 1] != b'.')).collect();
+        let lines: Vec<&str> = text.lines().collect();
+        match kind {
+            0 if !starts.is_empty() => {
+                let s = starts[at.index(starts.len())];
+                let end = s + text[s..].find(|c: char| !(c.is_ascii_alphanumeric() || "+-.".contains(c))).unwrap_or(text.len() - s);
+                format!("{}{}{}", &text[..s], VALUES[*v], &text[end..])
+            }
+            1 if !lines.is_empty() => lines.iter().enumerate().filter(|&(k, _)| k != at.index(lines.len())).map(|(_, l)| *l).collect::<Vec<_>>().join("\n"),
+            2 if !lines.is_empty() => lines.iter().enumerate().flat_map(|(k, l)| if k == at.index(lines.len()) { vec![*l, *l] } else { vec![*l] }).collect::<Vec<_>>().join("\n"),
+            _ => {
+                let s = text.char_indices().map(|(i, _)| i).nth(at.index(text.chars().count().max(1))).unwrap_or(0);
+                let end = text[s..].char_indices().nth(4).map_or(text.len(), |(i, _)| s + i);
+                format!("{}{noise}{}", &text[..s], &text[end..])
+            }
+        }
+    }
+
+    /// An example case with one to three edits.
+    fn mutated() -> impl Strategy<Value = String> {
+        let one = (0..4u8, any::<prop::sample::Index>(), 0..VALUES.len(), "\\PC{0,12}");
+        (0..EXAMPLES.len(), prop::collection::vec(one, 1..=3)).prop_map(|(e, edits)| edits.iter().fold(EXAMPLES[e].to_string(), |t, x| edit(&t, x)))
+    }
+
+    /// TOML-shaped text from pieces of the case vocabulary: tables, arrays of tables, keys and
+    /// values of every type, in any order.
+    fn tomlish() -> impl Strategy<Value = String> {
+        let table = prop::sample::select(vec!["model", "material", "region", "member", "wall", "group", "bc", "load", "absorbing", "time", "stage", "sensor", "output", "links", "laws.element_springs", "laws.pore_springs", "laws.elastic_wave", "bars"]);
+        let key = prop::sample::select(vec!["name", "material", "packing", "radius", "rectangle", "polygon", "x", "z", "r", "E", "nu", "rho", "points", "depth", "rows", "from", "to", "group", "kind", "value", "duration", "steps", "dt", "safety", "gravity", "point", "rmin", "rmax", "porosity", "sine", "table", "allow_large"]);
+        let value = prop_oneof![
+            prop::sample::select(VALUES.to_vec()).prop_map(str::to_string),
+            any::<f64>().prop_map(|x| format!("{x:?}")),
+            any::<i64>().prop_map(|x| x.to_string()),
+            "\"[a-z]{0,6}\"".prop_map(|s| s),
+            prop::collection::vec(-1e3f64..1e3, 0..5).prop_map(|v| format!("{v:?}")),
+        ];
+        let line = prop_oneof![
+            table.clone().prop_map(|t| format!("[{t}]")),
+            table.prop_map(|t| format!("[[{t}]]")),
+            (key, value).prop_map(|(k, v)| format!("{k} = {v}")),
+        ];
+        prop::collection::vec(line, 0..24).prop_map(|l| l.join("\n"))
+    }
+
+    /// How many inputs: `default` in `cargo test`, scaled by `EXDEM_FUZZ_EXAMPLES` / 200 in a
+    /// longer campaign (the variable `make fuzz` sets for the Hypothesis tests, default 200).
+    fn cases(default: u32) -> u32 {
+        let scale = std::env::var("EXDEM_FUZZ_EXAMPLES").ok().and_then(|n| n.parse::<f64>().ok()).map_or(1.0, |n| (n / 200.0).max(1.0));
+        (default as f64 * scale).min(1e9) as u32
+    }
+
+    /// Runs a property over `cases` inputs and tallies the outcomes.
+    fn never_panics(strategy: impl Strategy<Value = String>, cases: u32) -> std::collections::BTreeMap<&'static str, usize> {
+        let tally = std::cell::RefCell::new(std::collections::BTreeMap::new());
+        runner(cases)
+            .run(&strategy, |text| {
+                *tally.borrow_mut().entry(outcome(&text)).or_insert(0) += 1;
+                Ok(())
+            })
+            .unwrap();
+        let tally = tally.into_inner();
+        eprintln!("{cases} inputs: {tally:?}");
+        tally
+    }
+
+    #[test]
+    fn arbitrary_text_is_parsed_or_refused_never_a_panic() {
+        let tally = never_panics("\\PC{0,200}|[\\[\\]a-z_=\"0-9.,{}\\n -]{0,200}", cases(2048));
+        assert_eq!(tally.values().sum::<usize>(), cases(2048) as usize, "{tally:?}");
+    }
+
+    #[test]
+    fn toml_shaped_text_is_parsed_or_refused_never_a_panic() {
+        never_panics(tomlish(), cases(2048));
+    }
+
+    #[test]
+    fn mutated_example_cases_are_built_or_refused_never_a_panic() {
+        let tally = never_panics(mutated(), cases(512));
+        // The edits leave many cases valid and break many: both outcomes must occur.
+        assert!(tally.get("ok").is_some_and(|&n| n > 5) && tally.get("input error").is_some_and(|&n| n > 5), "{tally:?}");
+    }
+
+    /// The corpus: inputs that broke the parser or the set-up before (issue 13's fuzzer: panics in
+    /// contact.rs, memory aborts, wrapped step counts), each an edit of tests/data/good.toml, kept
+    /// here so that every `cargo test` runs them whatever the generators draw.
+    #[test]
+    fn regressions() {
+        let good = EXAMPLES[0];
+        for (from, to) in [
+            ("title = \"base\"", "title = \"base\"\n[model]\ngravity = [0, 1e30]"),
+            ("radius = 0.025", "radius = 0.025\n[[region]]\nname = \"far\"\nmaterial = \"sand\"\npacking = \"explicit\"\nx = [1e308]\nz = [0]\nr = [0.1]"),
+            ("radius = 0.025", "radius = 0.025\n[[region]]\nname = \"far\"\nmaterial = \"sand\"\npacking = \"explicit\"\nx = [18446744073709551616.0]\nz = [0]\nr = [0.1]"),
+            ("kind = \"fixed\"", "kind = \"acceleration\"\nsine = { amplitude = 1e308, frequency = 1 }"),
+            ("kind = \"fixed\"", "kind = \"velocity\"\nvalue = 1e9"),
+            ("radius = 0.025", "radius = 0.025\n[[member]]\nname = \"m\"\nmaterial = \"sand\"\npoints = [[0, 1], [1, 1]]\ndepth = 0.2\nrows = 1000000000"),
+            ("duration = 0.01", "steps = 18446744073709551615\n[[stage]]\nname = \"more\"\nsteps = 2"),
+            ("duration = 0.01", "duration = 1e308"),
+            ("safety = 0.5", "safety = 5e-324"),
+            ("bc]]", "bc]]\nx = "),
+        ] {
+            let text = good.replacen(from, to, 1);
+            assert_ne!(text, good, "{from}");
+            assert_eq!(outcome(&text), "input error", "{to}");
+        }
+        let deep = format!("x = {}{}\n{good}", "[".repeat(500), "]".repeat(500));
+        assert_eq!(outcome(&deep), "input error");
+    }
+}
