@@ -26,6 +26,24 @@ pub enum BaseDof {
     Absorbing { impedance: f64, input: Option<TimeFunction> },
 }
 
+impl BaseDof {
+    /// What the base motion gives a kick over a half substep `h` ending at `t`: a prescribed
+    /// velocity (`true`) or acceleration, or the outcrop velocity of an absorbing base (`false`,
+    /// 0 without an input), as `FreeFieldColumn::kick` takes it.
+    fn over_half_step(&self, t: f64, h: f64) -> (bool, f64) {
+        match self {
+            BaseDof::Prescribed(p) => p.over_half_step(t, h),
+            BaseDof::Absorbing { input, .. } => (false, input.as_ref().map_or(0.0, |f| f.at(t - 0.5 * h))),
+        }
+    }
+}
+
+/// The two half-substep kicks of substep `s` (of length `h`) of a step from `t`: (end, length).
+fn kicks(t: f64, s: usize, h: f64) -> [(f64, f64); 2] {
+    let ts = t + s as f64 * h;
+    [(ts + 0.5 * h, 0.5 * h), (ts + h, 0.5 * h)]
+}
+
 /// A 1-D column of lumped masses at the heights of a side, per unit area of the side: its
 /// horizontal motion is carried by the shear modulus G, its vertical one by the P-wave modulus M
 /// (a laterally confined column), integrated by leapfrog with the model's damping.
@@ -53,6 +71,9 @@ pub struct FreeFieldColumn {
     half_velocity: [Vec<Vec2>; 2],
     /// σ_xx, σ_xz at each node at the start and at the end of the last step.
     stress: [Vec<Vec2>; 2],
+    /// Substeps of the last step: a run from a gravity state replays the base input at the
+    /// first stage's kick times with it (the stage's damping, hence the count, is constant).
+    substeps: usize,
 }
 
 impl FreeFieldColumn {
@@ -94,6 +115,7 @@ impl FreeFieldColumn {
             middle: zeros.clone(),
             half_velocity: [zeros.clone(), zeros.clone()],
             stress: [zeros.clone(), zeros],
+            substeps: 0,
         }
     }
 
@@ -146,13 +168,13 @@ impl FreeFieldColumn {
                 let (mut dashpot, mut drive) = (0.0, 0.0);
                 if k == 0 {
                     match &self.base[d] {
-                        BaseDof::Prescribed(p) => {
-                            self.velocity[k][d] = prescribed_velocity(old, h, p.over_half_step(t, h));
+                        base @ BaseDof::Prescribed(_) => {
+                            self.velocity[k][d] = prescribed_velocity(old, h, base.over_half_step(t, h));
                             continue;
                         }
-                        BaseDof::Absorbing { impedance, input } => {
+                        base @ BaseDof::Absorbing { impedance, .. } => {
                             dashpot = *impedance;
-                            drive = input.as_ref().map_or(0.0, |f| impedance * f.at(t - 0.5 * h));
+                            drive = impedance * base.over_half_step(t, h).1;
                         }
                     }
                 }
@@ -174,18 +196,19 @@ impl FreeFieldColumn {
     /// half of it and the stress at its two ends.
     pub fn advance(&mut self, dt: f64, t: f64, damping: &Damping, gravity: Vec2) {
         let n = self.substeps(dt, damping);
+        self.substeps = n;
         let h = dt / n as f64;
         self.start.copy_from_slice(&self.displacement);
         let mut stress = std::mem::take(&mut self.stress);
         self.nodal_stress(&mut stress[0]);
         for s in 0..n {
-            let ts = t + s as f64 * h;
-            self.kick(0.5 * h, ts + 0.5 * h, damping, gravity);
+            let [first, second] = kicks(t, s, h);
+            self.kick(first.1, first.0, damping, gravity);
             for (u, v) in self.displacement.iter_mut().zip(&self.velocity) {
                 *u = [u[0] + h * v[0], u[1] + h * v[1]];
             }
             self.evaluate(damping.stiffness_proportional);
-            self.kick(0.5 * h, ts + h, damping, gravity);
+            self.kick(second.1, second.0, damping, gravity);
             if 2 * (s + 1) == n {
                 self.middle.copy_from_slice(&self.displacement);
             }
@@ -199,6 +222,40 @@ impl FreeFieldColumn {
                 self.half_velocity[1][k][d] = (self.displacement[k][d] - self.middle[k][d]) / half;
             }
         }
+    }
+
+    /// The first kick of the last step's substeps over a step [t, t + dt] at which base `other`
+    /// gives the base node another value than this column's: (axis, time, this value, other's).
+    pub fn base_difference(&self, other: &[BaseDof; 2], dt: f64, t: f64) -> Option<(usize, f64, f64, f64)> {
+        let h = dt / self.substeps as f64;
+        for s in 0..self.substeps {
+            for (end, half) in kicks(t, s, h) {
+                for d in 0..2 {
+                    let (p, q) = (self.base[d].over_half_step(end, half), other[d].over_half_step(end, half));
+                    if p.0 != q.0 || p.1.to_bits() != q.1.to_bits() {
+                        return Some((d, end, p.1, q.1));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    pub fn base(&self) -> &[BaseDof; 2] {
+        &self.base
+    }
+
+    /// Take `other`'s base motion (its prescription or outcrop input), keeping this column's
+    /// state; the base must be of the same kind (prescribed or absorbing) along each axis.
+    pub fn take_base_motion(&mut self, other: &[BaseDof; 2]) -> std::result::Result<(), String> {
+        for (d, (mine, theirs)) in self.base.iter_mut().zip(other).enumerate() {
+            match (mine, theirs) {
+                (BaseDof::Prescribed(p), BaseDof::Prescribed(q)) => p.clone_from(q),
+                (BaseDof::Absorbing { input, .. }, BaseDof::Absorbing { input: q, .. }) => input.clone_from(q),
+                _ => return Err(format!("the base along {} is prescribed in one case and absorbing in the other", ["x", "z"][d])),
+            }
+        }
+        Ok(())
     }
 
     /// Mean velocity of node `k` over half `half` (0, 1) of the last step.
@@ -391,6 +448,32 @@ mod tests {
             let n = c.substeps(dt, &d);
             assert!(n % 2 == 0 && dt / n as f64 <= critical, "{n} substeps of {dt}");
         }
+    }
+
+    #[test]
+    fn a_base_motion_is_compared_at_every_substep_kick_and_taken_without_the_state() {
+        let spike = |at: f64, v: f64| TimeFunction::Table { time: vec![at - 1e-7, at, at + 1e-7], value: vec![0.0, v, 0.0] };
+        let absorbing = |f: TimeFunction| BaseDof::Absorbing { impedance: 1.0, input: Some(f) };
+        let fixed = BaseDof::Prescribed(Prescription::Fixed);
+        let (mut c, _) = uniform([absorbing(TimeFunction::Constant(0.0)), fixed.clone()]);
+        let (d, dt) = (Damping::default(), 1e-3);
+        c.advance(dt, 0.0, &d, [0.0, -9.81]);
+        let n = c.substeps;
+        assert!(n >= 2);
+        // The first kick of substep 1 takes the input a quarter of a substep in.
+        let h = dt / n as f64;
+        let at = h + 0.25 * h;
+        let other = [absorbing(spike(at, 0.3)), fixed.clone()];
+        let (axis, when, here, there) = c.base_difference(&other, dt, 0.0).unwrap();
+        assert_eq!((axis, here), (0, 0.0));
+        assert!((when - (h + 0.5 * h)).abs() < 1e-15 && (there - 0.3).abs() < 1e-6, "{when} {there}");
+        // After the step: the same values at every kick, and a base of another kind is refused.
+        assert_eq!(c.base_difference(&[absorbing(spike(2.0 * dt, 0.3)), fixed.clone()], dt, 0.0), None);
+        let velocity = c.velocity.clone();
+        c.take_base_motion(&other).unwrap();
+        assert_eq!((&c.base[0], &c.velocity), (&other[0], &velocity));
+        let err = c.take_base_motion(&[fixed.clone(), fixed]).unwrap_err();
+        assert!(err.contains("along x"), "{err}");
     }
 
     /// A hexagonal strip of discs, `rows` high and two wide, for the boundary's set-up rules.

@@ -525,6 +525,10 @@ pub fn run_from_state(b: Prepared, state: &Path, opts: &RunOptions, interrupted:
     p.sim.conditions = b.sim.conditions;
     p.sim.loads = b.sim.loads;
     p.sim.absorbing = b.sim.absorbing;
+    // The columns keep their state (displacements, velocities, stresses); only b's base motion.
+    for (x, y) in p.sim.free_field.iter_mut().zip(&b.sim.free_field) {
+        x.column.take_base_motion(y.column.base()).map_err(|e| refuse(format!("free-field side {}: {e}", x.group)))?;
+    }
     (p.title, p.stages, p.motions, p.vtk, p.frame_every) = (b.title, b.stages, b.motions, b.vtk, b.frame_every);
     // The frames b would have written in the first stage: the initial one and every frame_every steps.
     cursor.frame = 1 + (p.sim.step / p.frame_every) as usize;
@@ -552,25 +556,24 @@ pub fn run_from_state(b: Prepared, state: &Path, opts: &RunOptions, interrupted:
     crate::threads::run_sized(elements, || run_from(&mut p, &opts, Some(cursor), interrupted))
 }
 
-/// Whether b's time functions (prescribed motions, loads, absorbing inputs) take the values the
-/// state's took at every time the integrator evaluated them in the first stage: the half steps'
-/// ends and middles (velocities at t, accelerations and drives at t − h/2, see
-/// `Simulation::kick`), time summed step by step as the integrator sums it.
+/// Whether b's time functions (prescribed motions, loads, absorbing inputs, free-field columns'
+/// base motions) take the values the state's took at every time the integrator evaluated them in
+/// the first stage: the half steps' ends and middles (velocities at t, accelerations and drives at
+/// t − h/2, see `Simulation::kick`; the columns' at their substeps' kicks), time summed step by
+/// step as the integrator sums it.
 fn same_over_first_stage(a: &Prepared, b: &Prepared) -> std::result::Result<(), String> {
     let (sa, sb) = (&a.sim, &b.sim);
     let count = |what: &str, x: usize, y: usize| if x == y { Ok(()) } else { Err(format!("saved with {x} {what}, this case has {y}")) };
     count("boundary conditions", sa.conditions.len(), sb.conditions.len())?;
     count("loads", sa.loads.len(), sb.loads.len())?;
     count("absorbing edges", sa.absorbing.len(), sb.absorbing.len())?;
+    count("free-field sides", sa.free_field.len(), sb.free_field.len())?;
     let differ = sa.conditions.iter().zip(&sb.conditions).any(|(x, y)| x.prescription != y.prescription)
         || sa.loads.iter().zip(&sb.loads).any(|(x, y)| x.function != y.function)
-        || sa.absorbing.iter().zip(&sb.absorbing).any(|(x, y)| x.input != y.input);
+        || sa.absorbing.iter().zip(&sb.absorbing).any(|(x, y)| x.input != y.input)
+        || sa.free_field.iter().zip(&sb.free_field).any(|(x, y)| x.column.base() != y.column.base());
     if !differ {
         return Ok(());
-    }
-    if !sa.free_field.is_empty() {
-        // Their columns copied the base motion when the model was built.
-        return Err("the motions differ and the model has free-field sides, whose columns keep the motion they were built with; a state with free-field sides serves only cases with the same motions".into());
     }
     let dt = sa.dt;
     let (mut t, h) = (0.0f64, 0.5 * dt);
@@ -589,6 +592,13 @@ fn same_over_first_stage(a: &Prepared, b: &Prepared) -> std::result::Result<(), 
                 if p.map(f64::to_bits) != q.map(f64::to_bits) {
                     return Err(format!("a {what} time function differs at t = {:e} s in the first stage from the state's case's: a motion must start after the first stage", end - 0.5 * h));
                 }
+            }
+        }
+        // The columns' base motions (copies of the base's) at the columns' own substeps.
+        for (k, (x, y)) in sa.free_field.iter().zip(&sb.free_field).enumerate() {
+            if let Some((d, at, p, q)) = x.column.base_difference(y.column.base(), dt, t) {
+                let axis = ["x", "z"][d];
+                return Err(format!("free_field[{k}] (group {}) base moves along {axis} with {q:e} at t = {at:e} s in the first stage, the state's case {p:e}: a motion must start after the first stage", y.group));
             }
         }
         t += dt;
@@ -1027,16 +1037,10 @@ mod tests {
             assert_eq!(again[key], first[key], "{key}");
         }
         // Every file but the series is the whole run's; the frames are those after the first stage.
-        let full: std::collections::BTreeMap<String, Vec<u8>> = outputs(&whole).into_iter().collect();
-        let part = outputs(&from);
+        let part = same_files_as_whole_run(&from, &whole);
         let frames = |files: &[(String, Vec<u8>)]| files.iter().filter(|(n, _)| n.starts_with("vtk/")).count();
         assert_eq!(frames(&part), frames(&outputs(&whole)) - (1 + 300 / CaseFile::from_toml(&b).unwrap().prepare().unwrap().frame_every as usize));
-        assert!(part.iter().any(|(n, _)| n == "/energy.csv") && part.iter().any(|(n, _)| n == "/sensor_grain.csv"));
-        for (name, bytes) in &part {
-            if name != "/elements.pvd" {
-                assert!(full.get(name) == Some(bytes), "{name} differs from the whole run's");
-            }
-        }
+        assert!(part.iter().any(|(n, _)| n == "/sensor_grain.csv"));
         // What acts in the first stage must be the same: a material, the pull's ramp (it starts at 0 s).
         for (changed, named) in [(CASE.replace("E = 3.0e10", "E = 3.1e10"), "material[0].E = 30000000000.0"), (CASE.replace("value = [0.0, 2.0]", "value = [0.0, 3.0]"), "bc[2] (group rebar.end) prescribes")] {
             let err = run_from_state(CaseFile::from_toml(&changed).unwrap().prepare().unwrap(), &state, &RunOptions::new(from.clone(), false, changed.clone()), &|| false).unwrap_err().to_string();
@@ -1046,6 +1050,72 @@ mod tests {
         std::fs::copy(&state, saver.join(CHECKPOINT)).unwrap();
         let err = resume(&RunOptions::new(saver.clone(), false, String::new()), &|| false).unwrap_err().to_string();
         assert!(err.contains("holds a gravity state"), "{err}");
+        for dir in [whole, saver, from] {
+            std::fs::remove_dir_all(dir).unwrap();
+        }
+    }
+
+    /// The files of the run from a state in `from`, each (but the series) bit for bit the one of
+    /// the whole run in `whole`.
+    fn same_files_as_whole_run(from: &Path, whole: &Path) -> Vec<(String, Vec<u8>)> {
+        let full: std::collections::BTreeMap<String, Vec<u8>> = outputs(whole).into_iter().collect();
+        let part = outputs(from);
+        assert!(part.iter().any(|(n, _)| n == "/energy.csv"));
+        for (name, bytes) in &part {
+            if name != "/elements.pvd" {
+                assert!(full.get(name) == Some(bytes), "{name} differs from the whole run's");
+            }
+        }
+        part
+    }
+
+    /// A block on an absorbing base with free-field sides; its base motion `input_x` (a table).
+    fn free_field_section(input_x: &str) -> String {
+        format!(
+            r#"title = "free-field section"
+material = [{{ name = "rock", E = 1e7, nu = 0.25, rho = 2000, friction_angle = 30, damping_ratio = 0.2 }}]
+region = [{{ name = "block", material = "rock", packing = "hexagonal", rectangle = [0.0, 0.0, 0.5, 0.3], radius = 0.025 }}]
+group = [
+    {{ name = "base", region = "block", box = [-1, -1, 2, 0.03] }}, {{ name = "top", region = "block", box = [-1, 0.2, 2, 1] }},
+    {{ name = "left", region = "block", box = [-1, -1, 0.03, 1] }}, {{ name = "right", region = "block", box = [0.47, -1, 2, 1] }},
+]
+bc = [{{ group = "base", kind = "fixed", dofs = ["z"] }}]
+absorbing = [{{ group = "base", normal = "-z", input_x = {input_x} }}]
+free_field = [{{ group = "left", normal = "-x" }}, {{ group = "right", normal = "+x" }}]
+sensor = [{{ name = "top", group = "top" }}]
+stage = [
+    {{ name = "gravity", steps = 200, local_damping = 0.5, gravity_ramp = 0.002 }},
+    {{ name = "shake", steps = 400, mass_damping = 1.0 }},
+]
+links = {{ gap_tolerance = 0.01 }}
+laws = {{ elastic_wave = {{}}, element_springs = {{}} }}
+output = {{ history_interval = 2e-4 }}
+"#
+        )
+    }
+
+    #[test]
+    fn a_run_with_free_field_sides_from_a_gravity_state_of_another_motion_writes_the_whole_runs_files() {
+        let (whole, saver, from) = (temp_dir("ff-whole"), temp_dir("ff-saver"), temp_dir("ff-from"));
+        // The first stage ends near 0.049 s (200 steps); both pulses start after it.
+        let a = free_field_section("{ time = [0.06, 0.064, 0.068], value = [0.0, 0.05, 0.0] }");
+        let b = free_field_section("{ time = [0.055, 0.059, 0.063], value = [0.0, -0.08, 0.0] }");
+        let prepare = |case: &str| CaseFile::from_toml(case).unwrap().prepare().unwrap();
+        assert!(200.0 * prepare(&a).sim.dt < 0.055);
+        let first = run(&mut prepare(&b), &RunOptions::new(whole.clone(), false, b.clone()), &|| false).unwrap();
+        assert!(first["energy"]["radiated"].as_f64().unwrap() > 0.0);
+        let state = saver.join("state.bin");
+        run(&mut prepare(&a), &RunOptions { save_state: Some(state.clone()), ..RunOptions::new(saver.clone(), false, a.clone()) }, &|| false).unwrap();
+        let again = run_from_state(prepare(&b), &state, &RunOptions::new(from.clone(), false, b.clone()), &|| false).unwrap();
+        assert_eq!(again["initial_state"]["step"], 200);
+        for key in ["steps", "time", "energy", "status", "warnings"] {
+            assert_eq!(again[key], first[key], "{key}");
+        }
+        same_files_as_whole_run(&from, &whole);
+        // A motion acting in the first stage is refused.
+        let early = free_field_section("{ time = [0.0, 0.004, 0.008], value = [0.0, 0.05, 0.0] }");
+        let err = run_from_state(prepare(&early), &state, &RunOptions::new(from.clone(), false, early.clone()), &|| false).unwrap_err().to_string();
+        assert!(err.starts_with("initial_state = ") && err.contains("a motion must start after the first stage") && !err.contains('\n'), "{err}");
         for dir in [whole, saver, from] {
             std::fs::remove_dir_all(dir).unwrap();
         }
