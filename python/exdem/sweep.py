@@ -903,14 +903,17 @@ def _submit_all(client, todo: list[Run], sweep: Sweep, runs_dir: Path, threads: 
 
     futures = {}
     states = {}  # gravity key -> the future of its state task, one per distinct model
+    # Task keys new to this call: a scheduler that has not yet dropped an earlier sweep's task of
+    # the same key would hand back that task's old result instead of running it again.
+    batch = uuid.uuid4().hex[:8]
     states_dir = runs_dir.parent / "states"
     for r in todo:
         g = gravity_key(r.case) if sweep.shared_gravity and len(sweep.base.get("stage") or []) > 1 else None
         if g is not None and g not in states:
             states_dir.mkdir(exist_ok=True)
-            states[g] = client.submit(gravity_state, r.case, str(states_dir.resolve()), g, threads, key=f"exdem-gravity-{g}", pure=False)
+            states[g] = client.submit(gravity_state, r.case, str(states_dir.resolve()), g, threads, key=f"exdem-gravity-{g}-{batch}", pure=False)
         state = states.get(g)
-        f = client.submit(execute, _task(r, sweep), str(runs_dir.resolve()), sweep.edp, threads, state, key=f"exdem-run-{r.key}", pure=False)
+        f = client.submit(execute, _task(r, sweep), str(runs_dir.resolve()), sweep.edp, threads, state, key=f"exdem-run-{r.key}-{batch}", pure=False)
         futures[f] = r
     lost = {}
     pending = set(futures)
