@@ -27,7 +27,8 @@ def test_a_hole_outside_the_region_is_refused():
 
 def test_sizes_that_cannot_run_are_refused_before_any_memory_is_taken():
     member = {"name": "beam", "material": "rock", "points": [[0, 0], [1, 0]], "depth": 0.2, "rows": 1_000_000_000}
-    with pytest.raises(exdem.InputError, match=r"member\[beam\]\.points = about .* elements .*more than 10000000 in one member"):
+    # Estimated from the geometry before anything is built (tests/test_robustness.py has the rest).
+    with pytest.raises(exdem.InputError, match=r"member\[beam\]\.rows = 1000000000: the model would have about .* elements .*more than the 2e6 elements exdem builds unless asked"):
         exdem.Simulation(small_case(member=[member], links={}, laws={"pore_springs": {"breakage": "none"}}))
     with pytest.raises(exdem.InputError, match=r"time\.safety = 5e-324: gives a step dt = 0e0 s, too small"):
         exdem.Simulation(small_case(time={"safety": 5e-324}))
