@@ -437,6 +437,34 @@ fn clear_outputs(out: &Path, resumed_at: Option<usize>) -> Result<()> {
     Ok(())
 }
 
+/// A run whose energy balance error exceeds this fraction of the energy that has moved says so
+/// once, in summary.json's `warnings` (docs/case-format.md). Healthy runs close their books to
+/// 1e-4 or better (the default demo 1e-7, examples/sweep_small 5e-5, `rc.cyclic_column` 5e-3 of
+/// the work in): 5 % is a defect, an energy source that is not a load.
+const ENERGY_ALARM: f64 = 0.05;
+const ENERGY_ALARM_WARNING: &str = "energy balance error";
+/// The alarm listens from this step of the run on: the books start with a half step's offset of
+/// the leapfrog integrator (9 % of the energy moved after the first step of a block set down
+/// with local damping, 0.05 % after 100).
+const ENERGY_ALARM_FROM_STEP: u64 = 100;
+
+/// The alarm's message when the balance error (`en.balance() − origin`) is over [`ENERGY_ALARM`]
+/// of `scale`, the largest energy moved so far (updated here): kinetic, elastic and potential
+/// energy held, and every cumulative term (dissipated, radiated, boundary work).
+fn energy_alarm(en: &Energy, origin: f64, time: f64, scale: &mut f64) -> Option<String> {
+    let moved = en.kinetic + en.elastic.abs() + en.gravity_potential.abs() + en.contact_dissipated.abs() + en.damping_dissipated.abs() + en.radiated.abs() + en.boundary_work.abs();
+    *scale = scale.max(moved);
+    let error = en.balance() - origin;
+    (error.abs() > ENERGY_ALARM * *scale).then(|| {
+        format!(
+            "{ENERGY_ALARM_WARNING} {error:.4e} J at t = {time:.6e} s is {:.1} % of the {:.4e} J moved so far (alarm above {:.0} %): energy enters or leaves the model unbooked; check energy.csv",
+            100.0 * error.abs() / *scale,
+            *scale,
+            100.0 * ENERGY_ALARM
+        )
+    })
+}
+
 /// Bytes a running summary.json is padded to with trailing spaces (still valid JSON), so that the
 /// final summary finds that much room even when the disk has filled up during the run.
 const SUMMARY_RESERVE: usize = 16 * 1024;
@@ -744,6 +772,9 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
         bar.set_position(c.progress_position);
     }
     let first_stage = resume.as_ref().map_or(0, |c| c.stage);
+    // Once a run (or the run it resumes) has raised the energy alarm it stays quiet.
+    let mut energy_alarmed = warnings.iter().any(|w| w.starts_with(ENERGY_ALARM_WARNING));
+    let mut energy_scale = 0.0f64;
     if !p.critical.converged && resume.is_none() {
         warnings.push(format!(
             "the largest-frequency estimate for the critical step did not converge in {} Lanczos steps; dt is taken from its upper residual bound (omega_max <= {:.4e} rad/s)",
@@ -771,6 +802,12 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
                 status = "failed".into();
                 failure = Some(e);
                 break 'stages;
+            }
+            if !energy_alarmed && p.sim.step >= ENERGY_ALARM_FROM_STEP && p.sim.step % hist.every == 0 {
+                if let Some(w) = energy_alarm(&p.sim.energy(), origin, p.sim.time, &mut energy_scale) {
+                    warnings.push(w);
+                    energy_alarmed = true;
+                }
             }
             if let Some(target) = stage.until_unbalanced {
                 if s % 64 == 0 && p.sim.unbalanced_ratio() < target {
@@ -912,6 +949,21 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_energy_alarm_rings_once_the_books_are_five_percent_off() {
+        let mut scale = 0.0;
+        let at = |kinetic: f64, boundary_work: f64| Energy { kinetic, boundary_work, ..Energy::default() };
+        // 100 J put in by a boundary and held as kinetic energy: the books close.
+        assert_eq!(energy_alarm(&at(100.0, 100.0), 0.0, 1.0, &mut scale), None);
+        assert_eq!(scale, 200.0);
+        // 4 % of what moved: quiet; 6 % (kinetic energy from nowhere): the alarm, with the numbers.
+        assert_eq!(energy_alarm(&at(108.0, 100.0), 0.0, 2.0, &mut scale), None);
+        let w = energy_alarm(&at(114.0, 100.0), 0.0, 3.0, &mut scale).expect("alarm");
+        assert!(w.starts_with("energy balance error 1.4000e1 J at t = 3.000000e0 s is 6.5 % of the 2.1400e2 J moved so far"), "{w}");
+        // A model at rest has moved nothing and is quiet.
+        assert_eq!(energy_alarm(&Energy::default(), 0.0, 0.0, &mut 0.0), None);
+    }
     use crate::case::CaseFile;
     use crate::checkpoint::{decode, encode};
 
