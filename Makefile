@@ -28,7 +28,8 @@ test: build
 
 # A longer fuzzing campaign than `make test` runs (issue 13): FUZZ_COUNT mutations of each example
 # case file through `exdem check` (files and outcomes kept in $(OUT)/fuzz), then FUZZ_EXAMPLES new
-# Hypothesis case dicts through exdem.check and as many record files with motion specs. About an
+# Hypothesis case dicts through exdem.check and as many record files with motion specs, then the
+# Rust property tests scaled alike. About an
 # hour on this 2-core machine at the defaults; a failure is listed with the mutation or the shrunk
 # example that reproduces it (add it to the tests as a regression case).
 FUZZ_COUNT ?= 1000
@@ -36,6 +37,8 @@ FUZZ_EXAMPLES ?= 20000
 fuzz: build
 	RAYON_NUM_THREADS=1 $(PY) tests/test_robustness.py $(OUT)/fuzz $(FUZZ_COUNT)
 	RAYON_NUM_THREADS=1 EXDEM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/test_robustness.py -k "any_case_dict or any_record_file"
+	# The Rust property tests of the case parser, FUZZ_EXAMPLES / 200 times their cargo-test count.
+	EXDEM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) cargo test --release -p exdem-core fuzz_tests
 
 verify: build
 	$(VENV)/bin/exdem verify

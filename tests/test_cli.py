@@ -1,6 +1,7 @@
 """The exdem command: --version, check, verify --json, run."""
 
 import json
+import re
 
 import pytest
 
@@ -88,6 +89,16 @@ def test_check_warns_about_touching_regions_without_links(cli):
     assert len(warnings) == 2, warnings
     assert warnings[0].startswith("warning: region clay: its discs reach z = 14.93 m at the top"), warnings
     assert warnings[1].startswith("warning: region frame: its discs reach z = 18.7 m at the top"), warnings
+
+
+def test_check_prints_the_size_estimated_before_building(cli):
+    r = cli("check", ROOT / "examples" / "site_response" / "case.toml")
+    assert r.returncode == 0, r.stderr
+    estimate = re.search(r"estimated from the geometry before building: about (\d+) elements, (\d+) MiB", r.stdout)
+    built = re.search(r"^elements: (\d+)", r.stdout, re.M)
+    assert estimate and built, r.stdout
+    # Lattice regions cut by outlines and pits: the estimate from areas is within 10 % here.
+    assert abs(int(estimate[1]) / int(built[1]) - 1) < 0.1 and int(estimate[2]) >= 1
 
 
 def test_bench_runs_the_elastic_wave_problem(cli):

@@ -60,6 +60,7 @@ def _cmd_run(args) -> int:
 def _cmd_check(args) -> int:
     s = check(args.case)
     print(f"case: {s['title'] or args.case}")
+    print(f"estimated from the geometry before building: about {s['estimated_elements']:.0f} elements, {s['estimated_memory_gib'] * 1024:.0f} MiB")
     print(f"elements: {s['elements']}   links: {s['links']}   walls: {s['walls']}   materials: {s['materials']}")
     for name, count, porosity, coordination in s["regions"]:
         print(f"  region {name}: {count} elements, porosity {porosity:.4f}, mean coordination {coordination:.2f}")

@@ -1281,19 +1281,8 @@ impl CaseFile {
         if self.model.allow_large || std::env::var("EXDEM_ALLOW_LARGE").is_ok_and(|v| v == "1") {
             return Ok(());
         }
-        let mut parts: Vec<Part> = self.region.iter().map(region_part).collect();
-        parts.extend(self.member.iter().map(member_part));
-        for b in &self.bars {
-            let host = self.region.iter().position(|r| r.name == b.region).map_or(0.0, |k| parts[k].rmax);
-            parts.push(bars_part(b, host));
-        }
-        let elements: f64 = parts.iter().map(|p| p.elements).sum();
-        let cell = 2.0 * parts.iter().filter(|p| p.elements > 0.0).map(|p| p.rmax).fold(0.0, f64::max);
-        // The contact grid spans the elements' bounding box (walls are not in it).
-        let bbox = parts.iter().filter(|p| p.elements > 0.0).fold(None, |b, p| union(b, p.bbox));
-        let cells = if cell > 0.0 { grid_cells(bbox, cell) } else { 0.0 };
-        let gib = (elements * BYTES_PER_ELEMENT + cells * BYTES_PER_CELL) / 2f64.powi(30);
-        let gib = if gib < 1e4 { format!("{gib:.1}") } else { format!("{gib:.3e}") };
+        let Sized { parts, estimate: SizeEstimate { elements, grid_cells: cells, memory_gib }, cell, bbox } = self.sized();
+        let gib = if memory_gib < 1e4 { format!("{memory_gib:.1}") } else { format!("{memory_gib:.3e}") };
         let ask = "set [model] allow_large = true (or exdem check/run --allow-large) to build it";
         if elements > MAX_ELEMENTS {
             let big = parts.iter().max_by(|a, b| a.elements.total_cmp(&b.elements)).expect("elements come from parts");
@@ -1320,6 +1309,45 @@ impl CaseFile {
             return Err(Error::input(p.place.clone(), format!("[{x0:.4e}, {z0:.4e}] to [{x1:.4e}, {z1:.4e}] m"), rule));
         }
         Ok(())
+    }
+}
+
+/// A model's size estimated from its geometry alone, before anything is built (`exdem check`
+/// prints it; above [`MAX_ELEMENTS`] or [`MAX_GRID_CELLS`] the model is refused unless allowed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SizeEstimate {
+    pub elements: f64,
+    pub grid_cells: f64,
+    pub memory_gib: f64,
+}
+
+/// The estimate with what it was made of: the parts, the contact grid's cell and box.
+struct Sized {
+    parts: Vec<Part>,
+    estimate: SizeEstimate,
+    cell: f64,
+    bbox: Option<[f64; 4]>,
+}
+
+impl CaseFile {
+    pub fn size_estimate(&self) -> SizeEstimate {
+        self.sized().estimate
+    }
+
+    fn sized(&self) -> Sized {
+        let mut parts: Vec<Part> = self.region.iter().map(region_part).collect();
+        parts.extend(self.member.iter().map(member_part));
+        for b in &self.bars {
+            let host = self.region.iter().position(|r| r.name == b.region).map_or(0.0, |k| parts[k].rmax);
+            parts.push(bars_part(b, host));
+        }
+        let elements: f64 = parts.iter().map(|p| p.elements).sum();
+        let cell = 2.0 * parts.iter().filter(|p| p.elements > 0.0).map(|p| p.rmax).fold(0.0, f64::max);
+        // The contact grid spans the elements' bounding box (walls are not in it).
+        let bbox = parts.iter().filter(|p| p.elements > 0.0).fold(None, |b, p| union(b, p.bbox));
+        let grid_cells = if cell > 0.0 { grid_cells(bbox, cell) } else { 0.0 };
+        let memory_gib = (elements * BYTES_PER_ELEMENT + grid_cells * BYTES_PER_CELL) / 2f64.powi(30);
+        Sized { parts, estimate: SizeEstimate { elements, grid_cells, memory_gib }, cell, bbox }
     }
 }
 

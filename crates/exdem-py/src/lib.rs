@@ -119,8 +119,13 @@ fn checkpoint_info(out_dir: PathBuf) -> PyResult<(String, u64, f64)> {
 #[pyfunction]
 #[pyo3(signature = (text, format = "toml"))]
 fn check_case<'py>(py: Python<'py>, text: &str, format: &str) -> PyResult<Bound<'py, PyDict>> {
-    let mut p = prepare(text, format)?;
+    let case = parse(text, format)?;
+    // Estimated before the build, which it bounds.
+    let size = case.size_estimate();
+    let mut p = case.prepare().map_err(to_py)?;
     let d = PyDict::new(py);
+    d.set_item("estimated_elements", size.elements)?;
+    d.set_item("estimated_memory_gib", size.memory_gib)?;
     let e = &p.sim.model.elements;
     d.set_item("title", &p.title)?;
     d.set_item("elements", e.len())?;
