@@ -44,3 +44,24 @@ def test_gravity_stage_with_free_field_sides_reaches_equilibrium(tmp_path):
     report = summary["stages"][0]
     assert report["unbalanced_ratio"] < 1e-4
     assert report["steps"] < int(round(2.0 / summary["dt"])), "the stage should end before its duration"
+
+
+def test_stiffness_damping_on_a_free_field_side_is_refused_and_kept_inside_it_runs():
+    # In this section on an absorbing base (tests/test_checkpoint.py), after a gravity stage,
+    # Rayleigh damping on every element (β = 7.2e-5 s) made the sides' vertical motion grow
+    # fivefold every 100 steps, at any dt, until the run stopped unstable at step ~1100 (a defect
+    # not yet understood); on the elements inside the sides it was stable.
+    rayleigh = {"ratio": 0.05, "frequencies": [20.0, 200.0]}
+    gravity = {"name": "gravity", "steps": 200, "local_damping": 0.5, "gravity_ramp": 0.002}
+    shake = {"name": "shake", "steps": 3000}
+    with pytest.raises(exdem.InputError, match=r"^stage\[shake\]\.rayleigh = stiffness damping on free-field side left: is unstable"):
+        exdem.check(section(stage=[gravity, {**shake, "rayleigh": rayleigh}]))
+    on_all = [{"regions": ["block"], "rayleigh": rayleigh}]
+    with pytest.raises(exdem.InputError, match=r"^stage\[shake\]\.region_damping = stiffness damping on free-field side"):
+        exdem.check(section(stage=[gravity, {**shake, "mass_damping": 11.4, "region_damping": on_all}]))
+    inside = {"name": "inside", "region": "block", "box": [0.03, -1, 0.47, 1]}
+    case = section(group=[*GROUPS, inside], stage=[gravity, {**shake, "mass_damping": 11.4, "region_damping": [{"regions": ["inside"], "rayleigh": rayleigh}]}])
+    sim = exdem.Simulation(case)
+    for stage in ("gravity", "shake"):
+        sim.run_stage(stage)
+    assert abs(sim.velocity).max() < 1e-3

@@ -2216,6 +2216,20 @@ impl CaseFile {
                     format!("stiffness damping lowers the critical step to {limit:.4e} s, below dt = {:.4e} s; lower time.safety or time.dt", sim.dt),
                 ));
             }
+            // Stiffness damping on a free-field side's own elements feeds a vertical motion there
+            // that grows fivefold every 100 steps whatever dt (with gravity; the cause is not yet
+            // found, docs/case-format.md "Damping"); kept off the sides it is stable.
+            // As Simulation::evaluate takes β: per element from a field with any, else the stage's.
+            let field = damping_field.as_ref().filter(|f| f.any_stiffness());
+            let damped = |i: u32| field.map_or(damping.stiffness_proportional > 0.0, |f| f.sqrt_beta[i as usize] > 0.0);
+            if let Some(side) = sim.free_field.iter().find(|f| f.elements.iter().any(|&i| damped(i))) {
+                let what = if field.is_some() { format!("{at}.region_damping") } else { format!("{at}.rayleigh") };
+                return Err(Error::input(
+                    what,
+                    format!("stiffness damping on free-field side {}", side.group),
+                    "is unstable on a free-field side's elements (a known defect): keep it off them, e.g. region_damping with rayleigh on a group inside the sides and mass_damping for the rest",
+                ));
+            }
             if let Some(u) = s.until_unbalanced {
                 if !(u > 0.0 && u < 1.0) {
                     return Err(Error::input(format!("{at}.until_unbalanced"), u, "must be in (0, 1)"));
