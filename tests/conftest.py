@@ -31,3 +31,14 @@ def small_case(**overrides):
     }
     case.update(overrides)
     return case
+
+
+@pytest.fixture(scope="module")
+def dask_cluster():
+    """A local Dask cluster of 2 single-threaded worker processes on loopback, one engine thread
+    each, shared by a test module's sweeps: (cluster, client)."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                      env={"RAYON_NUM_THREADS": "1"}) as c, Client(c) as client:  # fmt: skip
+        yield c, client

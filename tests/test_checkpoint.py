@@ -61,8 +61,9 @@ def test_a_run_killed_after_a_checkpoint_resumes_to_the_uninterrupted_result(tmp
     proc = subprocess.Popen([sys.executable, "-m", "exdem.cli", "run", str(case_file), "--out", str(killed), "--checkpoint-every", repr(every)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     checkpoint = killed / "checkpoint.bin"
-    deadline = time.monotonic() + 300
-    while not checkpoint.exists() and proc.poll() is None and time.monotonic() < deadline:
+    # However slow the machine: until the checkpoint is there (or the run has ended, which the
+    # assertion below reports).
+    while not checkpoint.exists() and proc.poll() is None:
         time.sleep(0.002)
     proc.send_signal(signal.SIGKILL)
     proc.wait()

@@ -29,12 +29,8 @@ drift = ["top", "base"]
 
 
 @pytest.fixture(scope="module")
-def client():
-    from distributed import Client, LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                      env={"RAYON_NUM_THREADS": "1"}) as c, Client(c) as client:  # fmt: skip
-        yield client
+def client(dask_cluster):
+    return dask_cluster[1]
 
 
 def _sweep(folder: Path, extra: str = "") -> Path:

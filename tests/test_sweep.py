@@ -42,21 +42,12 @@ drift = ["top", "base"]
 """
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    from distributed import Client, LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                      env={"RAYON_NUM_THREADS": "1"}) as c, Client(c) as client:  # fmt: skip
-        yield c, client
-
-
 def _folders(out: Path) -> list[str]:
     return sorted(p.name for p in (out / "runs").iterdir())
 
 
-def test_sweep_survives_a_killed_worker_and_reruns_only_what_is_missing(tmp_path, cluster):
-    _, client = cluster
+def test_sweep_survives_a_killed_worker_and_reruns_only_what_is_missing(tmp_path, dask_cluster):
+    _, client = dask_cluster
     assert client.scheduler.address.startswith("tcp://127.0.0.1:")
     path = write_sweep(tmp_path, EIGHT_RUNS)
     out = tmp_path / "out"

@@ -201,6 +201,8 @@ struct Histories {
     samples: std::collections::VecDeque<(u64, Vec<[f64; 2]>)>,
     /// Rows waiting for the samples after them: (step, one row per sensor).
     pending: std::collections::VecDeque<(u64, Vec<Vec<f64>>)>,
+    /// The energy terms of the row just written, for the energy alarm.
+    written_energy: Option<Energy>,
 }
 
 impl Histories {
@@ -216,7 +218,7 @@ impl Histories {
                 (arg.sin() / arg) * (0.42 + 0.5 * w.cos() + 0.08 * (2.0 * w).cos())
             })
             .collect();
-        Histories { energy, sensors, paths, every, half, kernel, last: None, samples: Default::default(), pending: Default::default() }
+        Histories { energy, sensors, paths, every, half, kernel, last: None, samples: Default::default(), pending: Default::default(), written_energy: None }
     }
 
     fn state(&mut self) -> Result<HistoryState> {
@@ -297,6 +299,7 @@ impl Histories {
     fn write_energy(&mut self, p: &Prepared, stage: usize, origin: f64, out: &Path) -> Result<()> {
         let sim = &p.sim;
         let en = sim.energy();
+        self.written_energy = Some(en);
         self.energy
             .row(&[
                 sim.time, stage as f64, en.kinetic, en.gravity_potential, en.elastic, en.contact_dissipated, en.damping_dissipated, en.radiated,
@@ -803,8 +806,8 @@ fn run_from(p: &mut Prepared, opts: &RunOptions, resume: Option<Cursor>, interru
                 failure = Some(e);
                 break 'stages;
             }
-            if !energy_alarmed && p.sim.step >= ENERGY_ALARM_FROM_STEP && p.sim.step % hist.every == 0 {
-                if let Some(w) = energy_alarm(&p.sim.energy(), origin, p.sim.time, &mut energy_scale) {
+            if let Some(en) = hist.written_energy.take().filter(|_| !energy_alarmed && p.sim.step >= ENERGY_ALARM_FROM_STEP) {
+                if let Some(w) = energy_alarm(&en, origin, p.sim.time, &mut energy_scale) {
                     warnings.push(w);
                     energy_alarmed = true;
                 }
