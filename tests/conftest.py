@@ -33,6 +33,13 @@ def small_case(**overrides):
     return case
 
 
+def long_case(**overrides):
+    """The small case with one stage of 10 million steps for tests that stop a run by a signal.
+    Local damping settles the block and it stays: undamped, its discs roll off the floor after
+    ~2.6 s of model time, which a fast machine reaches before the signal."""
+    return small_case(stage=[{"name": "long", "steps": 10_000_000, "local_damping": 0.5}], **overrides)
+
+
 @pytest.fixture(scope="module")
 def dask_cluster():
     """A local Dask cluster of 2 single-threaded worker processes on loopback, one engine thread

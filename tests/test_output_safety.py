@@ -11,7 +11,7 @@ import time
 import pytest
 
 import exdem
-from conftest import EXDEM, small_case
+from conftest import EXDEM, long_case, small_case
 from test_robustness import emit
 
 
@@ -72,7 +72,7 @@ def test_region_and_group_names_that_could_leave_the_output_folder_are_refused_b
 def _long_run(tmp_path):
     path = tmp_path / "case.toml"
     # A history row every few steps, so that output appears at once whatever the machine's speed.
-    path.write_text(emit(small_case(stage=[{"name": "long", "steps": 10_000_000}], output={"history_interval": 1e-3})))
+    path.write_text(emit(long_case(output={"history_interval": 1e-3})))
     return path
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import exdem
-from conftest import EXDEM, small_case
+from conftest import EXDEM, long_case, small_case
 
 
 @pytest.fixture(scope="module")
@@ -66,9 +66,7 @@ def test_histories_are_complete(finished):
 
 
 def test_interrupted_run_keeps_valid_files(tmp_path):
-    # Local damping: the block settles and stays (undamped, its discs roll off the floor after
-    # ~2.6 s, which a fast machine reaches before the interrupt).
-    case = small_case(stage=[{"name": "long", "steps": 10_000_000, "local_damping": 0.5}])
+    case = long_case()
     path = tmp_path / "case.json"
     # A TOML file is the CLI's input: write the dict out as TOML by hand (flat enough here).
     path = tmp_path / "case.toml"
